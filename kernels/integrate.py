@@ -1,0 +1,148 @@
+"""Central-difference update with half-step velocities (DESIGN §1.2, E2–E4) and the device clock.
+
+The clock is a float64 array ``[t_n, Δt_n, Δt_{n+1}, n]``: Δt_n = t_n − t_{n−1} (0 before the first step, which
+turns E3 into v_{½} = v_0 + ½Δt a_0) and Δt_{n+1} = t_{n+1} − t_n.
+"""
+
+import functools
+
+import warp as wp
+
+from .amplitude import amplitude_value
+from .energy import E_KINETIC, E_KINETIC_NODAL, E_STRAIN, W_DAMPING, W_EXTERNAL
+
+wp.set_module_options({"enable_backward": False})
+
+CLOCK_TIME = wp.constant(0)
+CLOCK_DT_PREV = wp.constant(1)
+CLOCK_DT_NEXT = wp.constant(2)
+CLOCK_STEP = wp.constant(3)
+
+
+@wp.kernel
+def advance_clock(clock: wp.array(dtype=wp.float64)):
+    """t_{n+1} = t_n + Δt_{n+1}; the step just taken becomes Δt_n of the next one."""
+    clock[CLOCK_TIME] = clock[CLOCK_TIME] + clock[CLOCK_DT_NEXT]
+    clock[CLOCK_DT_PREV] = clock[CLOCK_DT_NEXT]
+    clock[CLOCK_STEP] = clock[CLOCK_STEP] + wp.float64(1.0)
+
+
+@wp.func
+def nodal_external_force(
+    i: int,
+    t: wp.float64,
+    load_offsets: wp.array(dtype=wp.int32),
+    load_force: wp.array(dtype=wp.vec3),
+    load_amplitude: wp.array(dtype=wp.int32),
+    amp_kind: wp.array(dtype=wp.int32),
+    amp_params: wp.array2d(dtype=wp.float64),
+    table_t: wp.array(dtype=wp.float64),
+    table_v: wp.array(dtype=wp.float64),
+) -> wp.vec3:
+    """Σ_k a_k(t) F_k over the nodal loads on node i (CSR by node)."""
+    f = wp.vec3(0.0)
+    for k in range(load_offsets[i], load_offsets[i + 1]):
+        amp = amplitude_value(load_amplitude[k], t, amp_kind, amp_params, table_t, table_v)
+        f += wp.float32(amp) * load_force[k]
+    return f
+
+
+@functools.cache
+def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool):
+    """Nodal update kernel, specialised at build time (DESIGN §2.4).
+
+    Args:
+        energy: Also add this step's kinetic, strain and work terms (values at t_n) into the energy array.
+        alpha_damping: Include the mass-proportional Rayleigh force α m v_{n−½}.
+        gravity: Include the body force m g.
+    """
+
+    @wp.kernel(module="unique")
+    def integrate_central_difference(
+        # Model:
+        mass: wp.array(dtype=wp.float32),
+        bc_mask: wp.array(dtype=wp.int32),
+        bc_velocity: wp.array(dtype=wp.vec3),
+        bc_amplitude: wp.array(dtype=wp.int32),
+        gravity_accel: wp.vec3,
+        alpha: wp.float32,
+        # Control:
+        load_offsets: wp.array(dtype=wp.int32),
+        load_force: wp.array(dtype=wp.vec3),
+        load_amplitude: wp.array(dtype=wp.int32),
+        amp_kind: wp.array(dtype=wp.int32),
+        amp_params: wp.array2d(dtype=wp.float64),
+        table_t: wp.array(dtype=wp.float64),
+        table_v: wp.array(dtype=wp.float64),
+        clock: wp.array(dtype=wp.float64),
+        # Data in/out:
+        f_int: wp.array(dtype=wp.vec3),
+        f_damp: wp.array(dtype=wp.vec3),
+        u: wp.array(dtype=wp.vec3),
+        v_half: wp.array(dtype=wp.vec3),
+        w_ext: wp.array(dtype=wp.float64),
+        w_damp: wp.array(dtype=wp.float64),
+        # Out:
+        a: wp.array(dtype=wp.vec3),
+        energy_out: wp.array(dtype=wp.float64),
+    ):
+        i = wp.tid()
+        t = clock[CLOCK_TIME]
+        dt_prev = wp.float32(clock[CLOCK_DT_PREV])
+        dt_next = wp.float32(clock[CLOCK_DT_NEXT])
+        m = mass[i]
+
+        f_e = nodal_external_force(i, t, load_offsets, load_force, load_amplitude, amp_kind, amp_params,
+                                   table_t, table_v)
+        if wp.static(gravity):
+            f_e += m * gravity_accel
+        v_old = v_half[i]
+        f_d = f_damp[i]
+        if wp.static(alpha_damping):
+            f_d += alpha * m * v_old
+        f_i = f_int[i]
+
+        # DESIGN §1.2 E2, E3: a_n = M⁻¹(f_ext − f_int − f_damp); v_{n+½} = v_{n−½} + ½(Δt_n + Δt_{n+1}) a_n
+        h = wp.float32(0.5) * (dt_prev + dt_next)
+        acc = (f_e - f_i - f_d) / m
+        v_new = v_old + h * acc
+
+        mask = bc_mask[i]
+        if mask != 0:
+            # Prescribed dofs take their velocity at t_{n+½}; the force that enforces it (the reaction) is
+            # external work, so it enters f_e.
+            amp = amplitude_value(bc_amplitude[i], t + wp.float64(0.5) * clock[CLOCK_DT_NEXT], amp_kind,
+                                  amp_params, table_t, table_v)
+            v_p = wp.float32(amp) * bc_velocity[i]
+            for k in range(3):
+                if (mask >> k) & 1:
+                    v_new[k] = v_p[k]
+                    acc[k] = (v_new[k] - v_old[k]) / h
+                    f_e[k] = m * acc[k] + f_i[k] + f_d[k]
+
+        # E4: u_{n+1} = u_n + Δt_{n+1} v_{n+½}
+        u_old = u[i]
+        u_new = u_old + dt_next * v_new
+        # Work of a force held at t_n over ½(u_{n+1} − u_{n−1}) = ½Δt_n v_{n−½} + ½Δt_{n+1} v_{n+½}: with these
+        # increments the discrete energy of E2–E4 balances exactly for a linear system (DESIGN §1.9).
+        du_before = wp.float32(0.5) * dt_prev * v_old
+        du = du_before + wp.float32(0.5) * dt_next * v_new
+        if wp.static(energy):
+            # energies at t_n: E_kin = ½ m v_{n−½}·v_{n+½} (the form E2–E4 conserve), work up to t_n, i.e. the
+            # increments of the steps before plus the first half, f_n·½Δt_n v_{n−½}, of this one
+            v_n = v_new - wp.float32(0.5) * dt_next * acc
+            wp.atomic_add(energy_out, E_KINETIC, wp.float64(wp.float32(0.5) * m * wp.dot(v_old, v_new)))
+            wp.atomic_add(energy_out, E_KINETIC_NODAL, wp.float64(wp.float32(0.5) * m * wp.dot(v_n, v_n)))
+            wp.atomic_add(energy_out, E_STRAIN, wp.float64(wp.float32(0.5) * wp.dot(u_old, f_i)))
+            wp.atomic_add(energy_out, W_EXTERNAL, w_ext[i] + wp.float64(wp.dot(f_e, du_before)))
+            wp.atomic_add(energy_out, W_DAMPING, w_damp[i] + wp.float64(wp.dot(f_d, du_before)))
+        w_ext[i] = w_ext[i] + wp.float64(wp.dot(f_e, du))
+        w_damp[i] = w_damp[i] + wp.float64(wp.dot(f_d, du))
+
+        u[i] = u_new
+        v_half[i] = v_new
+        a[i] = acc
+        f_int[i] = wp.vec3(0.0)
+        f_damp[i] = wp.vec3(0.0)
+
+    return integrate_central_difference

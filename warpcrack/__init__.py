@@ -1,0 +1,20 @@
+"""warpcrack: explicit finite-element dynamics of elastic bodies with contacting crack faces, on NVIDIA Warp.
+
+The public API: build a model with ``ModelBuilder`` (or a mesh generator in ``warpcrack.mesh``), run it with
+``Simulation``; see README.md. ``import warpcrack`` does not import gmsh or pyvista.
+"""
+
+from .elements import ELEMENT_TYPES, ElementError
+from .loads import Constant, HalfSine, LoadError, SmoothStep, Step, Tabular, Triangle
+from .materials import Isotropic, MaterialError, Orthotropic, orientation_matrix
+from .model import Control, Model, ModelBuilder, ModelError, State
+from .solver import DivergenceError, ExplicitSolver, RunResult, Simulation, TimeStepError
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ELEMENT_TYPES", "ElementError", "Constant", "HalfSine", "LoadError", "SmoothStep", "Step", "Tabular",
+    "Triangle", "Isotropic", "MaterialError", "Orthotropic", "orientation_matrix", "Control", "Model",
+    "ModelBuilder", "ModelError", "State", "DivergenceError", "ExplicitSolver", "RunResult", "Simulation",
+    "TimeStepError",
+]

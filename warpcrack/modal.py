@@ -1,0 +1,105 @@
+"""Modal analysis with the solver's own element matrices and lumped mass (DESIGN §1.11).
+
+K is assembled from the same per-shape element matrices the explicit kernels apply (for hex8r: the one-point
+stiffness plus the stiffness-form hourglass term), M is the same lumped mass, and prescribed dofs are removed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+__all__ = ["assemble_stiffness", "lumped_mass_vector", "free_dofs", "modal_analysis", "ModalResult",
+           "max_frequency", "critical_time_step"]
+
+log = logging.getLogger(__name__)
+
+
+def assemble_stiffness(model) -> sp.csr_matrix:
+    """Global stiffness K [N/m], shape (3n, 3n), dof = 3 * node + component."""
+    rows, cols, vals = [], [], []
+    for b in model.blocks:
+        if b.kind == "hex8r" and b.hourglass == "viscous":
+            warnings.warn(f"block '{b.name}': hex8r with viscous hourglass control has no hourglass stiffness; "
+                          "its 12 hourglass modes per element appear as zero-frequency modes.", stacklevel=2)
+        k = b.type.node_count
+        dofs = (3 * b.connectivity[:, :, None] + np.arange(3)).reshape(-1, 3 * k)
+        Ke = b.shape_K[b.elem_shape]
+        rows.append(np.repeat(dofs, 3 * k, axis=1).ravel())
+        cols.append(np.tile(dofs, (1, 3 * k)).ravel())
+        vals.append(Ke.ravel())
+    n = 3 * model.node_count
+    K = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
+    K.sum_duplicates()
+    return K
+
+
+def lumped_mass_vector(model) -> np.ndarray:
+    """Diagonal of the lumped mass matrix [kg], shape (3n,)."""
+    return np.repeat(model.mass_host, 3)
+
+
+def free_dofs(model) -> np.ndarray:
+    """Dofs not prescribed by a boundary condition."""
+    mask = model.bc_mask_host
+    fixed = np.stack([(mask >> c) & 1 for c in range(3)], axis=1).astype(bool).ravel()
+    return np.flatnonzero(~fixed)
+
+
+@dataclasses.dataclass
+class ModalResult:
+    """Eigenpairs of (K, M).
+
+    Attributes:
+        frequencies_hz: Natural frequencies f = ω/2π [Hz], ascending.
+        omega: Circular frequencies [rad/s].
+        shapes: Mass-normalised mode shapes, shape (modes, node_count, 3).
+    """
+
+    frequencies_hz: np.ndarray
+    omega: np.ndarray
+    shapes: np.ndarray
+
+
+def modal_analysis(model, modes: int = 6, sigma: float | None = None, K=None) -> ModalResult:
+    """Lowest ``modes`` eigenpairs by shift-invert Lanczos (scipy eigsh) on the free dofs.
+
+    Args:
+        model: The finalized model.
+        modes: Number of modes.
+        sigma: Shift [rad²/s²]; default −1, which also handles unconstrained (free-floating) models.
+        K: Optional pre-assembled stiffness (e.g. with crack faces tied).
+    """
+    K = assemble_stiffness(model) if K is None else K
+    m = lumped_mass_vector(model)
+    free = free_dofs(model)
+    Kf = K[free][:, free].tocsc()
+    Mf = sp.diags(m[free]).tocsc()
+    k = min(modes, free.size - 1)
+    vals, vecs = spla.eigsh(Kf, k=k, M=Mf, sigma=-1.0 if sigma is None else sigma, which="LM")
+    order = np.argsort(vals)
+    vals, vecs = np.maximum(vals[order], 0.0), vecs[:, order]
+    full = np.zeros((k, 3 * model.node_count))
+    full[:, free] = vecs.T
+    omega = np.sqrt(vals)
+    return ModalResult(omega / (2 * np.pi), omega, full.reshape(k, model.node_count, 3))
+
+
+def max_frequency(model, K=None) -> float:
+    """ω_max of the assembled system [rad/s] (largest eigenvalue of M^{-½} K M^{-½} on the free dofs)."""
+    K = assemble_stiffness(model) if K is None else K
+    free = free_dofs(model)
+    s = sp.diags(1.0 / np.sqrt(lumped_mass_vector(model)[free]))
+    A = s @ K[free][:, free] @ s
+    lam = spla.eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-8)[0]
+    return float(np.sqrt(lam))
+
+
+def critical_time_step(model) -> float:
+    """True critical step 2/ω_max of the undamped assembled system [s] (the element estimate bounds it below)."""
+    return 2.0 / max_frequency(model)

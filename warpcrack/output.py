@@ -1,0 +1,210 @@
+"""Run outputs written as the run goes: nodal histories and the energy balance (DESIGN §1.9, §2.5).
+
+Rows are gathered on the device on sampling steps, copied to the host in chunks and appended (and flushed) to CSV
+files, so a run that is stopped keeps everything it computed up to the last flush.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+
+import numpy as np
+import warp as wp
+
+from .kernels.energy import (E_HOURGLASS, E_KINETIC, E_KINETIC_NODAL, E_STRAIN, ENERGY_SLOTS, W_CONTACT,
+                             W_DAMPING, W_EXTERNAL, W_FRICTION)
+from .kernels.output import gather_nodal_history
+
+__all__ = ["HistoryRecorder", "EnergyRecorder", "EnergyRecord", "energy_record"]
+
+_QUANTITIES = (("u", "m"), ("v", "m/s"), ("a", "m/s^2"))
+
+
+@dataclasses.dataclass(frozen=True)
+class EnergyRecord:
+    """Energy balance at one time (DESIGN §1.9) [J]; ``balance_error`` is relative to the energy scale."""
+
+    time: float
+    step: int
+    kinetic: float
+    internal: float
+    hourglass: float
+    damping_dissipated: float
+    contact_dissipated: float
+    friction_dissipated: float
+    external_work: float
+    total: float
+    kinetic_nodal: float
+
+    FIELDS = ("time_s", "step", "kinetic_J", "internal_J", "hourglass_J", "damping_dissipated_J",
+              "contact_dissipated_J", "friction_dissipated_J", "external_work_J", "total_J", "balance_error")
+
+
+def energy_record(values: np.ndarray, time_s: float, step: int) -> EnergyRecord:
+    """Energy record from the device energy slots (``warpcrack.kernels.energy``).
+
+    E_total = E_kin + E_int + E_hourglass + D_damping + D_contact + D_friction − W_ext, with E_int the strain energy
+    without the hourglass part.
+    """
+    e = np.asarray(values, dtype=np.float64)
+    kinetic, strain, hourglass = e[E_KINETIC], e[E_STRAIN], e[E_HOURGLASS]
+    total = kinetic + strain + e[W_DAMPING] + e[W_CONTACT] + e[W_FRICTION] - e[W_EXTERNAL]
+    return EnergyRecord(time_s, step, kinetic, strain - hourglass, hourglass, e[W_DAMPING], e[W_CONTACT],
+                        e[W_FRICTION], e[W_EXTERNAL], total, e[E_KINETIC_NODAL])
+
+
+class EnergyRecorder:
+    """Energy balance history; tracks the reference total, the energy scale and the balance error.
+
+    balance error = |E_total − E_total,0| / max over the run so far of max(E_kin, E_int + E_hg, W_ext).
+    """
+
+    def __init__(self, path: str | None = None):
+        self.records: list[EnergyRecord] = []
+        self.errors: list[float] = []
+        self.reference = None
+        self.scale = 0.0
+        self.input_scale = 0.0
+        self._file = None
+        if path:
+            self._file = open(path, "w", buffering=1)
+            self._file.write("# warpcrack energy balance (DESIGN §1.9); energies in J, time in s\n")
+            self._file.write(",".join(EnergyRecord.FIELDS) + "\n")
+        self.path = path
+
+    def evaluate(self, rec: EnergyRecord) -> float:
+        """Update the reference and scale with a record; returns its balance error (not stored)."""
+        if self.reference is None:
+            self.reference = rec.total
+        self.scale = max(self.scale, abs(rec.kinetic), abs(rec.internal + rec.hourglass), abs(rec.external_work))
+        self.input_scale = max(self.input_scale, abs(self.reference) + abs(rec.external_work))
+        return abs(rec.total - self.reference) / self.scale if self.scale > 0 else 0.0
+
+    def add(self, rec: EnergyRecord, error: float) -> None:
+        self.records.append(rec)
+        self.errors.append(error)
+        if self._file:
+            vals = dataclasses.astuple(rec)[:10] + (error,)
+            self._file.write(",".join(f"{v:.10g}" if isinstance(v, float) else str(v) for v in vals) + "\n")
+
+    @property
+    def max_error(self) -> float:
+        return max(self.errors) if self.errors else 0.0
+
+    def as_arrays(self) -> dict:
+        out = {f: np.array([getattr(r, a) for r in self.records]) for f, a in zip(
+            EnergyRecord.FIELDS[:10], [f.name for f in dataclasses.fields(EnergyRecord)][:10])}
+        out["balance_error"] = np.array(self.errors)
+        return out
+
+    def close(self):
+        if self._file:
+            self._file.close()
+            self._file = None
+
+
+class HistoryRecorder:
+    """u, v, a at the nodes of named sets, sampled on the device, written per set mean (and per node if asked).
+
+    Args:
+        model: The model (for node sets and device).
+        sets: Node-set names to record.
+        path: CSV file to append to as the run goes (None: keep in memory only).
+        per_node: Also write every node's values, not only the set means.
+        chunk_rows: Rows gathered on the device before one copy to the host.
+        flush_seconds: Copy and flush at least this often (wall time).
+    """
+
+    def __init__(self, model, sets, path: str | None = None, per_node: bool = False, chunk_rows: int = 256,
+                 flush_seconds: float = 5.0):
+        self.model = model
+        self.sets = list(sets)
+        ids = [model.node_set(s, where=f"history output set '{s}'") for s in self.sets]
+        self.set_slices = []
+        start = 0
+        for s in ids:
+            self.set_slices.append(slice(start, start + s.size))
+            start += s.size
+        self.node_ids = np.concatenate(ids) if ids else np.zeros(0, dtype=np.int64)
+        self.per_node = per_node
+        self.chunk_rows = chunk_rows
+        self.flush_seconds = flush_seconds
+        self._nodes = wp.array(self.node_ids.astype(np.int32), dtype=wp.int32, device=model.device)
+        self._buffer = wp.zeros((chunk_rows, max(self.node_ids.size, 1), 9), dtype=wp.float32, device=model.device)
+        self._times: list[float] = []
+        self._row = 0
+        self._last_flush = time.perf_counter()
+        self.times: list[float] = []
+        self.data: dict[str, list[np.ndarray]] = {s: [] for s in self.sets}
+        self.node_data: list[np.ndarray] = []
+        self.path = path
+        self._file = None
+        if path:
+            self._file = open(path, "w", buffering=1)
+            self._file.write("# warpcrack nodal history: set means; units t [s], u [m], v [m/s], a [m/s^2]\n")
+            cols = ["t_s"]
+            for s in self.sets:
+                for q, unit in _QUANTITIES:
+                    cols += [f"{s}_{q}{c}_{unit.replace('/', 'per').replace('^', '')}" for c in "xyz"]
+            if per_node:
+                for nid in self.node_ids:
+                    for q, unit in _QUANTITIES:
+                        cols += [f"n{nid}_{q}{c}" for c in "xyz"]
+            self._file.write(",".join(cols) + "\n")
+
+    def sample(self, state, time_s: float) -> None:
+        """Gather (u_n, v_n, a_n) of the history nodes after the update of step n."""
+        if self.node_ids.size == 0:
+            return
+        wp.launch(gather_nodal_history, dim=self.node_ids.size,
+                  inputs=[self._nodes, state.clock, state.u, state.v_half, state.a, self._row],
+                  outputs=[self._buffer], device=self.model.device)
+        self._times.append(time_s)
+        self._row += 1
+        if self._row == self.chunk_rows or time.perf_counter() - self._last_flush > self.flush_seconds:
+            self.flush()
+
+    def flush(self) -> None:
+        """Copy gathered rows to the host and append them to the CSV file."""
+        self._last_flush = time.perf_counter()
+        if self._row == 0:
+            return
+        rows = self._buffer.numpy()[: self._row].astype(np.float64)  # (rows, nodes, 9)
+        times = np.asarray(self._times)
+        means = [rows[:, sl, :].mean(axis=1) for sl in self.set_slices]
+        for s, m in zip(self.sets, means):
+            self.data[s].append(m)
+        self.times.extend(times.tolist())
+        if self.per_node:
+            self.node_data.append(rows)
+        if self._file:
+            table = [times[:, None]] + means
+            if self.per_node:
+                table.append(rows.reshape(rows.shape[0], -1))
+            np.savetxt(self._file, np.hstack(table), delimiter=",", fmt="%.9g")
+            self._file.flush()
+            os.fsync(self._file.fileno())
+        self._row = 0
+        self._times = []
+
+    def result(self) -> dict:
+        """{set: {"t": (n,), "u": (n, 3), "v": (n, 3), "a": (n, 3)}} of set means."""
+        self.flush()
+        t = np.asarray(self.times)
+        out = {}
+        for s in self.sets:
+            m = np.concatenate(self.data[s]) if self.data[s] else np.zeros((0, 9))
+            out[s] = {"t": t, "u": m[:, 0:3], "v": m[:, 3:6], "a": m[:, 6:9]}
+        if self.per_node:
+            nodes = np.concatenate(self.node_data) if self.node_data else np.zeros((0, self.node_ids.size, 9))
+            out["_nodes"] = {"ids": self.node_ids, "t": t, "u": nodes[..., 0:3], "v": nodes[..., 3:6],
+                             "a": nodes[..., 6:9]}
+        return out
+
+    def close(self) -> None:
+        self.flush()
+        if self._file:
+            self._file.close()
+            self._file = None

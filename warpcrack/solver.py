@@ -1,0 +1,331 @@
+"""Explicit central-difference solver (DESIGN §1.2, §2.3) and the run loop with outputs and guards.
+
+``ExplicitSolver.step`` reads like the algorithm: internal force → damping → external force → update. Kernel
+variants are chosen when the solver is built (DESIGN §2.4) and their launches are recorded once, so a step costs a
+handful of pre-packed launches.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import os
+import sys
+import time
+
+import numpy as np
+import warp as wp
+
+from .kernels.energy import ENERGY_SLOTS
+from .kernels.hex8r import eval_hex8r_internal_force_kernel
+from .kernels.integrate import advance_clock, integrate_central_difference_kernel
+from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
+from .model import Model, State
+from .output import EnergyRecorder, HistoryRecorder, energy_record
+
+__all__ = ["ExplicitSolver", "Simulation", "RunResult", "DivergenceError", "TimeStepError"]
+
+log = logging.getLogger(__name__)
+
+
+class DivergenceError(RuntimeError):
+    """The run became unstable (NaN/Inf, exploding energy or an energy-balance error above the limit)."""
+
+
+class TimeStepError(ValueError):
+    """A requested Δt above the stable limit (refused unless forced)."""
+
+
+class ExplicitSolver:
+    """One explicit increment on a fixed model and state (DESIGN §1.2, §2.3).
+
+    Args:
+        model: The finalized model.
+        state: The state advanced in place.
+        control: Loads (default: ``model.control``).
+    """
+
+    def __init__(self, model: Model, state: State, control=None):
+        self.model = model
+        self.state = state
+        self.control = control if control is not None else model.control
+        self._steps = {False: self._record(energy=False), True: self._record(energy=True)}
+
+    def _element_launches(self, energy: bool) -> list:
+        m, s = self.model, self.state
+        cmds = []
+        for b in m.blocks:
+            d = b.device_arrays
+            beta_on = m.beta > 0.0
+            bulk_on = m.bulk_viscosity > 0.0
+            if b.kind == "hex8r":
+                kernel = eval_hex8r_internal_force_kernel(
+                    orthotropic=not b.material.isotropic, viscous_hourglass=b.hourglass == "viscous",
+                    beta_damping=beta_on, bulk_viscosity=bulk_on, energy=energy)
+                inputs = [d["elem_nodes"], d["elem_shape"], d["shape_b"], d["shape_gamma"], d["shape_volume"],
+                          d["shape_hourglass"], d["shape_lame"], d["shape_D"], d["shape_bulk"], float(m.beta),
+                          s.u, s.v_half]
+                outputs = [s.f_int, s.f_damp, s.energy]
+            else:
+                kernel = eval_stored_stiffness_force_kernel(b.type.node_count, beta_on, bulk_on)
+                inputs = [d["elem_nodes"], d["elem_shape"], d["shape_K"], d["shape_b"], d["shape_bulk"],
+                          float(m.beta), s.u, s.v_half]
+                outputs = [s.f_int, s.f_damp]
+            cmds.append(wp.launch(kernel, dim=b.element_count, inputs=inputs, outputs=outputs, device=m.device,
+                                  record_cmd=True))
+        return cmds
+
+    def _record(self, energy: bool) -> list:
+        m, s, c = self.model, self.state, self.control
+        cmds = self._element_launches(energy)
+        kernel = integrate_central_difference_kernel(
+            energy=energy, alpha_damping=m.alpha > 0.0, gravity=bool(np.any(m.gravity != 0.0)))
+        cmds.append(wp.launch(
+            kernel, dim=m.node_count,
+            inputs=[m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, wp.vec3(*m.gravity.tolist()), float(m.alpha),
+                    c.load_offsets, c.load_force, c.load_amplitude, c.amp_kind, c.amp_params, c.table_t, c.table_v,
+                    s.clock, s.f_int, s.f_damp, s.u, s.v_half, s.w_ext, s.w_damp],
+            outputs=[s.a, s.energy], device=m.device, record_cmd=True))
+        return cmds
+
+    def step(self, energy: bool = False) -> None:
+        """Advance the state by one increment Δt_{n+1} (the clock's); ``energy`` also fills state.energy at t_n."""
+        elements, integrate = self._steps[energy][:-1], self._steps[energy][-1]
+        if energy:
+            self.state.energy.zero_()
+        # internal force f_int(u_n) and damping force (β K v_{n−½}, bulk viscosity, viscous hourglass)
+        for cmd in elements:
+            cmd.launch()
+        # external force f_ext(t_n), E2 → a_n, E3 → v_{n+½}, E4 → u_{n+1}, prescribed dofs
+        integrate.launch()
+
+    def advance_clock(self) -> None:
+        wp.launch(advance_clock, dim=1, inputs=[self.state.clock], device=self.model.device)
+
+
+@dataclasses.dataclass
+class RunResult:
+    """What a run produced.
+
+    Attributes:
+        steps: Increments taken.
+        time: Final time t_N [s].
+        dt: Time step used [s] (the last one).
+        wall_s: Wall time of the time loop [s].
+        history: {set: {"t", "u", "v", "a"}} set-mean histories at the sampling times.
+        energy: Energy-balance columns (see ``EnergyRecord.FIELDS``).
+        energy_balance_error: Largest balance error seen.
+        files: Files written (absolute paths).
+    """
+
+    steps: int
+    time: float
+    dt: float
+    wall_s: float
+    history: dict
+    energy: dict
+    energy_balance_error: float
+    files: list
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.steps / self.wall_s if self.wall_s > 0 else float("nan")
+
+
+class Simulation:
+    """Runs the explicit solver with outputs, a divergence guard and a progress bar.
+
+    Args:
+        model: The finalized model.
+        dt: Time step [s]; default ``safety × model.stable_dt``.
+        safety: Safety factor on the element-wise stable step (default 0.9).
+        force_dt: Allow a ``dt`` above the stable estimate (for stability studies).
+        output_dir: Directory for ``history.csv`` and ``energy.csv`` (None: keep in memory only).
+        history_sets: Node sets whose u, v, a are recorded.
+        history_interval: Sampling interval of histories [s] (default every step).
+        per_node: Record every node of the history sets, not only set means.
+        energy_interval: Interval of the energy-balance output [s] (default: 200 records over the run).
+        check_interval: Steps between divergence checks (NaN/Inf, exploding energy, balance error).
+        energy_tolerance: Stop when the energy-balance error exceeds this (None: never stop on it).
+        explode_factor: Stop when E_kin + E_int exceeds this multiple of the energy put in.
+        progress: Show a progress bar (default: only when stderr is a terminal).
+        control: Loads (default ``model.control``).
+    """
+
+    def __init__(self, model: Model, *, dt: float | None = None, safety: float = 0.9, force_dt: bool = False,
+                 output_dir: str | None = None, history_sets=(), history_interval: float | None = None,
+                 per_node: bool = False, energy_interval: float | None = None, check_interval: int = 20,
+                 energy_tolerance: float | None = 0.05, explode_factor: float = 10.0, progress: bool | None = None,
+                 control=None):
+        if not (0.0 < safety <= 1.0):
+            raise TimeStepError(f"safety = {safety!r} must be in (0, 1].")
+        self.model = model
+        self.state = State(model)
+        self.solver = ExplicitSolver(model, self.state, control)
+        self.safety = safety
+        if dt is None:
+            dt = safety * model.stable_dt
+        elif not (np.isfinite(dt) and dt > 0):
+            raise TimeStepError(f"dt = {dt!r} must be a positive number of seconds.")
+        elif dt > model.stable_dt and not force_dt:
+            raise TimeStepError(
+                f"dt = {dt:.4g} s is above the stable step {model.stable_dt:.4g} s set by "
+                f"{model.describe_element(model.critical_element)}; the run would blow up. Use dt ≤ "
+                f"{model.stable_dt:.4g} s (default {safety} × that), or force_dt=True for a stability study.")
+        self.dt = float(dt)
+        self.output_dir = output_dir
+        if output_dir:
+            os.makedirs(output_dir, exist_ok=True)
+        self.history_sets = list(history_sets)
+        self.history_interval = history_interval
+        self.per_node = per_node
+        self.energy_interval = energy_interval
+        self.check_interval = max(1, int(check_interval))
+        self.energy_tolerance = energy_tolerance
+        self.explode_factor = explode_factor
+        self.progress = progress
+        self.step_count = 0
+        self.time = 0.0
+        self._clock_host = np.zeros(4)
+        self._set_clock(dt_prev=0.0, dt_next=self.dt)
+        self.history = HistoryRecorder(model, self.history_sets, self._path("history.csv"), per_node=per_node)
+        self.energy = EnergyRecorder(self._path("energy.csv"))
+
+    def _path(self, name):
+        return os.path.join(self.output_dir, name) if self.output_dir else None
+
+    def _set_clock(self, dt_prev: float, dt_next: float) -> None:
+        self._clock_host[:] = (self.time, dt_prev, dt_next, self.step_count)
+        self.state.clock.assign(self._clock_host)
+
+    def set_dt(self, dt: float) -> None:
+        """Change Δt from the next increment on (E3 handles the change)."""
+        if not (np.isfinite(dt) and dt > 0):
+            raise TimeStepError(f"dt = {dt!r} must be a positive number of seconds.")
+        prev = self.dt if self.step_count else 0.0
+        self.dt = float(dt)
+        self._set_clock(dt_prev=prev, dt_next=self.dt)
+
+    def _interval_steps(self, interval, default_steps):
+        if interval is None:
+            return max(1, default_steps)
+        if not (np.isfinite(interval) and interval > 0):
+            raise ValueError(f"output interval {interval!r} must be a positive number of seconds.")
+        return max(1, int(round(interval / self.dt)))
+
+    def run(self, t_end: float | None = None, steps: int | None = None) -> RunResult:
+        """Advance to ``t_end`` [s] (or by ``steps`` increments); returns the RunResult.
+
+        Outputs are flushed as the run goes; on divergence they are closed and a DivergenceError is raised.
+        """
+        if (t_end is None) == (steps is None):
+            raise ValueError("run: give exactly one of t_end (s) or steps.")
+        if steps is None:
+            if not (np.isfinite(t_end) and t_end > self.time):
+                raise ValueError(f"run: t_end = {t_end!r} must be after the current time {self.time:.6g} s.")
+            steps = int(math.ceil((t_end - self.time) / self.dt - 1e-9))
+        hist_every = self._interval_steps(self.history_interval, 1)
+        energy_every = self._interval_steps(self.energy_interval, steps // 200)
+        show = self.progress if self.progress is not None else sys.stderr.isatty()
+        bar = None
+        if show:
+            from tqdm import tqdm
+
+            bar = tqdm(total=steps, unit="step", dynamic_ncols=True, mininterval=0.5)
+        t0 = time.perf_counter()
+        last_bar = t0
+        bar_done = 0
+        try:
+            for _ in range(steps):
+                n = self.step_count
+                want_energy = n % energy_every == 0
+                check = want_energy or n % self.check_interval == 0
+                self.solver.step(energy=check)
+                if n % hist_every == 0:
+                    self.history.sample(self.state, self.time)
+                if check:
+                    self._check_energy(want_energy)
+                self.solver.advance_clock()
+                self.step_count += 1
+                self.time += self.dt
+                if bar is not None and (self.step_count - bar_done >= 1000 or time.perf_counter() - last_bar > 0.5):
+                    now = time.perf_counter()
+                    bar.update(self.step_count - bar_done)
+                    bar_done = self.step_count
+                    last_bar = now
+                    err = self.energy.errors[-1] if self.energy.errors else 0.0
+                    bar.set_postfix_str(f"t={self.time:.4g}s dt={self.dt:.3g}s E_err={err:.2e}")
+            wp.synchronize_device(self.model.device)
+        finally:
+            if bar is not None:
+                bar.update(self.step_count - bar_done)
+                bar.close()
+            self.history.flush()
+        wall = time.perf_counter() - t0
+        return self._result(steps, wall)
+
+    def _check_energy(self, record: bool) -> None:
+        values = self.state.energy.numpy()
+        rec = energy_record(values, self.time, self.step_count)
+        error = self.energy.evaluate(rec) if np.all(np.isfinite(values)) else float("nan")
+        if record:
+            self.energy.add(rec, error)
+        reason = None
+        if not np.all(np.isfinite(values)):
+            reason = "NaN/Inf in the solution"
+        elif self._exploded(rec):
+            stored = abs(rec.kinetic) + rec.internal + rec.hourglass
+            reason = (f"energy exploded: |E_kin| + E_int = {stored:.4g} J is more than {self.explode_factor:g}× the "
+                      f"energy put in ({self.energy.input_scale:.4g} J)")
+        elif self.energy_tolerance is not None and error > self.energy_tolerance:
+            reason = (f"energy-balance error {error:.3g} exceeds the limit {self.energy_tolerance:g} (E_total "
+                      f"{rec.total:.4g} J vs {self.energy.reference:.4g} J at the start)")
+        if reason:
+            self._diverged(reason)
+
+    def _exploded(self, rec) -> bool:
+        """Stored energy far above the energy put in: an unstable mode growing (a passive system cannot do it).
+
+        Uses the kinetic energy of the conserved discrete form (DESIGN §1.9) and the strain energy, both at t_n,
+        against the initial energy plus the external work done before t_n.
+        """
+        stored = abs(rec.kinetic) + rec.internal + rec.hourglass
+        return stored > self.explode_factor * self.energy.input_scale and stored > 0.0
+
+    def _diverged(self, reason: str) -> None:
+        m = self.model
+        v = self.state.v_half.numpy().astype(np.float64)
+        u = self.state.u.numpy().astype(np.float64)
+        bad = ~np.isfinite(v).all(axis=1) | ~np.isfinite(u).all(axis=1)
+        node = int(np.flatnonzero(bad)[0]) if bad.any() else int(np.argmax(np.linalg.norm(v, axis=1)))
+        # the element around the worst node with the smallest stable step
+        best, best_dt = None, np.inf
+        for b in m.blocks:
+            hit = np.flatnonzero((b.connectivity == node).any(axis=1))
+            if hit.size:
+                dts = b.shape_dt[b.elem_shape[hit]]
+                k = int(np.argmin(dts))
+                if dts[k] < best_dt:
+                    best, best_dt = b.first_element + int(hit[k]), dts[k]
+        self.history.close()
+        self.energy.close()
+        msg = (f"run diverged at step {self.step_count}, t = {self.time:.6g} s, dt = {self.dt:.4g} s "
+               f"(stable estimate {m.stable_dt:.4g} s): {reason}. Worst {m.describe_node(node)} "
+               f"(|v| = {np.linalg.norm(v[node]):.4g} m/s)")
+        if best is not None:
+            msg += f", in {m.describe_element(best)} (element stable step {best_dt:.4g} s)"
+        msg += ". Reduce dt (or the safety factor), check material constants and contact settings."
+        if self.output_dir:
+            msg += f" Outputs up to this point are in {self.output_dir}."
+        raise DivergenceError(msg)
+
+    def _result(self, steps: int, wall: float) -> RunResult:
+        files = [p for p in (self.history.path, self.energy.path) if p]
+        return RunResult(steps=steps, time=self.time, dt=self.dt, wall_s=wall, history=self.history.result(),
+                         energy=self.energy.as_arrays(), energy_balance_error=self.energy.max_error, files=files)
+
+    def close(self) -> None:
+        self.history.close()
+        self.energy.close()
