@@ -103,8 +103,13 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
         f_i = f_int[i]
 
         # DESIGN §1.2 E2, E3: a_n = M⁻¹(f_ext − f_int − f_damp); v_{n+½} = v_{n−½} + ½(Δt_n + Δt_{n+1}) a_n
-        h = wp.float32(0.5) * (dt_prev + dt_next)
         acc = (f_e - f_i - f_d) / m
+        if dt_prev == wp.float32(0.0):
+            # first increment: the state holds v_0; v_{−½} = v_0 − ½Δt a_0 makes it a regular step (and keeps
+            # the discrete energy identity), giving v_{½} = v_0 + ½Δt a_0
+            v_old = v_old - wp.float32(0.5) * dt_next * acc
+            dt_prev = dt_next
+        h = wp.float32(0.5) * (dt_prev + dt_next)
         v_new = v_old + h * acc
 
         mask = bc_mask[i]

@@ -339,10 +339,12 @@ class ModelBuilder:
                             amplitude, where))
 
     def set_initial_velocity(self, velocity, nodes=None) -> None:
-        """Initial velocity v_0 [m/s] for all nodes or a node set."""
-        vel = np.asarray(velocity, dtype=float).reshape(3)
+        """Initial velocity v_0 [m/s]: one vector (3,) or one per node (n, 3), for all nodes or a node set."""
+        vel = np.asarray(velocity, dtype=float)
+        if vel.shape != (3,) and (vel.ndim != 2 or vel.shape[1] != 3):
+            raise LoadError(f"initial velocity must have shape (3,) or (n, 3), got {vel.shape}.")
         if not np.all(np.isfinite(vel)):
-            raise LoadError(f"initial velocity {velocity!r} is not finite.")
+            raise LoadError("initial velocity is not finite (NaN/Inf).")
         self._v0.append((nodes, vel))
 
     def set_gravity(self, g) -> None:
@@ -455,6 +457,8 @@ class ModelBuilder:
         v0 = np.zeros((n, 3))
         for nodes, vel in self._v0:
             ids = np.arange(n) if nodes is None else _resolve_nodes(nodes, self.node_sets, n, "initial velocity")
+            if vel.ndim == 2 and vel.shape[0] != ids.size:
+                raise LoadError(f"initial velocity has {vel.shape[0]} rows for {ids.size} nodes.")
             v0[ids] = vel
         scale0 = np.ones(n)
         for k, amp in enumerate(amplitudes):
@@ -482,8 +486,8 @@ class ModelBuilder:
             entries_force.append(np.asarray(F, dtype=float))
             entries_amp.append(np.full(ids.size, k, dtype=np.int32))
             loads.append((ids, np.asarray(F, dtype=float), k))
-        if loads and not mask.any():
-            net = sum(F.sum(axis=0) for _, F, _ in loads)
+        if not mask.any():
+            net = sum((F.sum(axis=0) for _, F, _ in loads), np.zeros(3))
             if np.linalg.norm(net) > 0 or np.linalg.norm(self.gravity) > 0:
                 warnings.warn("the model has loads but no constrained dof: it will translate (drift) as a rigid "
                               "body. Add a fix()/prescribe_velocity() if that is not intended.", stacklevel=2)

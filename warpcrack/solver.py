@@ -25,7 +25,7 @@ from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .model import Model, State
 from .output import EnergyRecorder, HistoryRecorder, energy_record
 
-__all__ = ["ExplicitSolver", "Simulation", "RunResult", "DivergenceError", "TimeStepError"]
+__all__ = ["ExplicitSolver", "Simulation", "RunResult", "DivergenceError", "TimeStepError", "internal_force"]
 
 log = logging.getLogger(__name__)
 
@@ -52,6 +52,7 @@ class ExplicitSolver:
         self.state = state
         self.control = control if control is not None else model.control
         self._steps = {False: self._record(energy=False), True: self._record(energy=True)}
+        self._advance = wp.launch(advance_clock, dim=1, inputs=[state.clock], device=model.device, record_cmd=True)
 
     def _element_launches(self, energy: bool) -> list:
         m, s = self.model, self.state
@@ -102,7 +103,22 @@ class ExplicitSolver:
         integrate.launch()
 
     def advance_clock(self) -> None:
-        wp.launch(advance_clock, dim=1, inputs=[self.state.clock], device=self.model.device)
+        """t_{n+1} = t_n + Δt_{n+1} on the device (after outputs of step n were sampled)."""
+        self._advance.launch()
+
+
+def internal_force(model: Model, u, v=None) -> tuple[np.ndarray, np.ndarray]:
+    """f_int(u) and the damping force f_damp(v) [N] from the element kernels alone, shapes (node_count, 3).
+
+    Useful for checks (patch tests, rigid-body modes) and for reactions of a given displacement field.
+    """
+    state = State(model)
+    state.u.assign(np.asarray(u, dtype=np.float32).reshape(-1, 3))
+    if v is not None:
+        state.v_half.assign(np.asarray(v, dtype=np.float32).reshape(-1, 3))
+    for cmd in ExplicitSolver(model, state)._element_launches(energy=False):
+        cmd.launch()
+    return state.f_int.numpy().astype(np.float64), state.f_damp.numpy().astype(np.float64)
 
 
 @dataclasses.dataclass
