@@ -1,0 +1,70 @@
+"""VERIFICATION rungs 6 and 7 on the steel cantilever of examples/cantilever.py."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "examples"))
+
+import cantilever  # noqa: E402
+from warpcrack.modal import modal_analysis  # noqa: E402
+
+EB_TOL = 0.01  # rung 6: slender beams within 1 % for the first two bending modes
+
+
+def test_slender_cantilever_matches_euler_bernoulli():
+    """Rung 6: L/h = 30, hex8i (bending-accurate with few elements): f1, f2 of vertical bending within 1 %."""
+    model, _ = cantilever.build_model("hex8i", (60, 1, 2), "cpu")
+    vert = cantilever.vertical_bending_modes(modal_analysis(model, modes=8))
+    for mode in (0, 1):
+        assert vert[mode] == pytest.approx(cantilever.euler_bernoulli_hz(mode), rel=EB_TOL)
+
+
+@pytest.mark.parametrize("kind", ["hex8r", "hex8", "hex8_bbar", "tet4"])
+def test_low_order_elements_approach_euler_bernoulli(kind):
+    """Shear-locking (hex8, hex8_bbar, tet4) and hourglass-stiffened (hex8r) elements are too stiff on coarse
+    meshes and approach Euler–Bernoulli from above as the mesh is refined."""
+    meshes = {"tet4": [(30, 2, 2), (60, 4, 4)]}.get(kind, [(30, 1, 2), (120, 2, 8)])
+    errors = []
+    for n in meshes:
+        model, _ = cantilever.build_model(kind, n, "cpu")
+        f1 = cantilever.vertical_bending_modes(modal_analysis(model, modes=6))[0]
+        errors.append(f1 / cantilever.euler_bernoulli_hz(0) - 1.0)
+    assert errors[0] > errors[1] > -EB_TOL
+
+
+def test_hex8i_coarse_mesh_within_half_percent_of_converged():
+    """hex8i with one or two elements through the thickness is within 0.5 % of its own refined value."""
+    f1 = []
+    for n in [(15, 1, 1), (30, 1, 2), (120, 4, 8)]:
+        model, _ = cantilever.build_model("hex8i", n, "cpu")
+        f1.append(cantilever.vertical_bending_modes(modal_analysis(model, modes=4))[0])
+    for f in f1[:-1]:
+        assert f == pytest.approx(f1[-1], rel=5e-3)
+
+
+def test_transient_peaks_match_modal_within_a_bin(tmp_path):
+    """Rung 7: FFT peaks of the tip response equal the eigsh frequencies of the same mesh within one bin; the
+    example writes its PNG and JSON."""
+    out = tmp_path / "run"
+    js = tmp_path / "c.json"
+    proc = subprocess.run([sys.executable, os.path.join(ROOT, "examples", "cantilever.py"), "--quick", "--out",
+                           str(out), "--json", str(js)], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    res = json.loads(js.read_text())
+    for key in ("element", "mesh", "f1_euler_bernoulli_hz", "f1_modal_hz", "f2_modal_hz", "f1_transient_hz",
+                "dt_s", "steps", "wall_s"):
+        assert key in res
+    assert abs(res["f1_transient_hz"] - res["f1_modal_hz"]) < res["fft_bin_hz"]
+    assert abs(res["f2_transient_hz"] - res["f2_modal_hz"]) < res["fft_bin_hz"]
+    png = out / "spectrum.png"
+    assert png.stat().st_size > 10_000
+    from PIL import Image
+
+    img = np.asarray(Image.open(png).convert("L"))
+    assert img.std() > 5.0  # not blank or single-coloured
