@@ -9,7 +9,7 @@ import functools
 import warp as wp
 
 from .amplitude import amplitude_value
-from .energy import E_KINETIC, E_KINETIC_NODAL, E_STRAIN, W_DAMPING, W_EXTERNAL
+from .energy import E_KINETIC, E_KINETIC_NODAL, E_STRAIN, W_CONTACT, W_DAMPING, W_EXTERNAL
 
 wp.set_module_options({"enable_backward": False})
 
@@ -17,6 +17,10 @@ CLOCK_TIME = wp.constant(0)
 CLOCK_DT_PREV = wp.constant(1)
 CLOCK_DT_NEXT = wp.constant(2)
 CLOCK_STEP = wp.constant(3)
+
+CONTACT_NONE = 0  # no contact in the scene
+CONTACT_KINEMATIC = 1  # keep f_ext and f_damp of the contact nodes for the corrector's energy terms
+CONTACT_PENALTY = 2  # add the penalty contact force f_c (computed from u_n) like an external force
 
 
 @wp.kernel
@@ -48,13 +52,15 @@ def nodal_external_force(
 
 
 @functools.cache
-def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool):
+def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool, contact: int = 0):
     """Nodal update kernel, specialised at build time (DESIGN §2.4).
 
     Args:
         energy: Also add this step's kinetic, strain and work terms (values at t_n) into the energy array.
         alpha_damping: Include the mass-proportional Rayleigh force α m v_{n−½}.
         gravity: Include the body force m g.
+        contact: ``CONTACT_NONE``, ``CONTACT_KINEMATIC`` (this update is the predictor, DESIGN §1.8 step 1) or
+            ``CONTACT_PENALTY``.
     """
 
     @wp.kernel(module="unique")
@@ -82,8 +88,12 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
         v_half: wp.array(dtype=wp.vec3),
         w_ext: wp.array(dtype=wp.float64),
         w_damp: wp.array(dtype=wp.float64),
+        f_contact: wp.array(dtype=wp.vec3),
+        w_contact: wp.array(dtype=wp.float64),
         # Out:
         a: wp.array(dtype=wp.vec3),
+        f_ext_n: wp.array(dtype=wp.vec3),
+        f_damp_n: wp.array(dtype=wp.vec3),
         energy_out: wp.array(dtype=wp.float64),
     ):
         i = wp.tid()
@@ -101,9 +111,13 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
         if wp.static(alpha_damping):
             f_d += alpha * m * v_old
         f_i = f_int[i]
+        f_c = wp.vec3(0.0)
+        if wp.static(contact == CONTACT_PENALTY):
+            f_c = f_contact[i]
+            f_contact[i] = wp.vec3(0.0)
 
         # DESIGN §1.2 E2, E3: a_n = M⁻¹(f_ext − f_int − f_damp); v_{n+½} = v_{n−½} + ½(Δt_n + Δt_{n+1}) a_n
-        acc = (f_e - f_i - f_d) / m
+        acc = (f_e - f_i - f_d + f_c) / m
         if dt_prev == wp.float32(0.0):
             # first increment: the state holds v_0; v_{−½} = v_0 − ½Δt a_0 makes it a regular step (and keeps
             # the discrete energy identity), giving v_{½} = v_0 + ½Δt a_0
@@ -123,7 +137,7 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
                 if (mask >> k) & 1:
                     v_new[k] = v_p[k]
                     acc[k] = (v_new[k] - v_old[k]) / h
-                    f_e[k] = m * acc[k] + f_i[k] + f_d[k]
+                    f_e[k] = m * acc[k] + f_i[k] + f_d[k] - f_c[k]
 
         # E4: u_{n+1} = u_n + Δt_{n+1} v_{n+½}
         u_old = u[i]
@@ -141,8 +155,15 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
             wp.atomic_add(energy_out, E_STRAIN, wp.float64(wp.float32(0.5) * wp.dot(u_old, f_i)))
             wp.atomic_add(energy_out, W_EXTERNAL, w_ext[i] + wp.float64(wp.dot(f_e, du_before)))
             wp.atomic_add(energy_out, W_DAMPING, w_damp[i] + wp.float64(wp.dot(f_d, du_before)))
+            if wp.static(contact == CONTACT_PENALTY):
+                wp.atomic_add(energy_out, W_CONTACT, -(w_contact[i] + wp.float64(wp.dot(f_c, du_before))))
         w_ext[i] = w_ext[i] + wp.float64(wp.dot(f_e, du))
         w_damp[i] = w_damp[i] + wp.float64(wp.dot(f_d, du))
+        if wp.static(contact == CONTACT_PENALTY):
+            w_contact[i] = w_contact[i] + wp.float64(wp.dot(f_c, du))
+        if wp.static(contact == CONTACT_KINEMATIC):
+            f_ext_n[i] = f_e
+            f_damp_n[i] = f_d
 
         u[i] = u_new
         v_half[i] = v_new

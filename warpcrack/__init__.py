@@ -4,6 +4,8 @@ The public API: build a model with ``ModelBuilder`` (or a mesh generator in ``wa
 ``Simulation``; see README.md. ``import warpcrack`` does not import gmsh or pyvista.
 """
 
+from .contact import ContactError, ContactSettings
+from .crack import Crack, FaceRegion, NodeSetRegion, PlaneRegion, split_crack
 from .elements import ELEMENT_TYPES, ElementError
 from .loads import Constant, HalfSine, LoadError, SmoothStep, Step, Tabular, Triangle
 from .materials import Isotropic, MaterialError, Orthotropic, orientation_matrix
@@ -16,5 +18,6 @@ __all__ = [
     "ELEMENT_TYPES", "ElementError", "Constant", "HalfSine", "LoadError", "SmoothStep", "Step", "Tabular",
     "Triangle", "Isotropic", "MaterialError", "Orthotropic", "orientation_matrix", "Control", "Model",
     "ModelBuilder", "ModelError", "State", "DivergenceError", "ExplicitSolver", "RunResult", "Simulation",
-    "TimeStepError",
+    "TimeStepError", "ContactError", "ContactSettings", "Crack", "FaceRegion", "NodeSetRegion", "PlaneRegion",
+    "split_crack",
 ]

@@ -139,6 +139,13 @@ class State:
         from .kernels.energy import ENERGY_SLOTS
 
         self.energy = wp.zeros(ENERGY_SLOTS, dtype=wp.float64, device=d)
+        # contact: forces kept for the corrector, penalty force, contact and friction work per node
+        nc = n if getattr(model, "contacts", None) else 1
+        self.f_ext_n = wp.zeros(nc, dtype=wp.vec3, device=d)
+        self.f_damp_n = wp.zeros(nc, dtype=wp.vec3, device=d)
+        self.f_contact = wp.zeros(nc, dtype=wp.vec3, device=d)
+        self.w_contact = wp.zeros(nc, dtype=wp.float64, device=d)
+        self.w_friction = wp.zeros(nc, dtype=wp.float64, device=d)
         self.clock = wp.zeros(4, dtype=wp.float64, device=d)
 
 
@@ -232,6 +239,7 @@ class ModelBuilder:
         self._bcs: list[tuple[np.ndarray, int, np.ndarray, Amplitude | None, str]] = []
         self._loads: list[tuple[object, np.ndarray | None, np.ndarray | None, Amplitude | None, str]] = []
         self._v0: list[tuple[object, np.ndarray]] = []
+        self.contacts: list = []
         self.gravity = np.zeros(3)
         self.alpha = 0.0
         self.beta = 0.0
@@ -367,6 +375,32 @@ class ModelBuilder:
             raise ModelError(f"bulk viscosity b1 = {b1!r} must be finite and ≥ 0.")
         self.bulk_viscosity = float(b1)
 
+    # --- contact ---------------------------------------------------------------------------------------------
+    def add_crack_contact(self, crack, **settings) -> None:
+        """Contact between the faces of a crack made by ``warpcrack.crack.split_crack`` (DESIGN §1.8).
+
+        Keyword arguments are ``warpcrack.contact.ContactSettings`` fields: method ('kinematic' | 'penalty'), mu,
+        weighting ('balanced' | 'master_slave'), penalty [N/m], skin [m], tolerance, max_iterations, ...
+        """
+        from .contact import ContactSettings, CrackContactDefinition
+
+        for key in ("plus_faces", "minus_faces", "plus_nodes", "minus_nodes", "front_nodes"):
+            if not hasattr(crack, key):
+                raise ModelError(f"add_crack_contact: {crack!r} is not a Crack (from warpcrack.crack.split_crack).")
+        self.contacts.append(CrackContactDefinition(crack, ContactSettings(**settings)))
+
+    def add_rigid_plane(self, nodes, point, normal, name: str = "plane", **settings) -> None:
+        """Contact of the slave ``nodes`` against a fixed rigid plane (outward normal toward the nodes)."""
+        from .contact import ContactSettings, RigidPlaneDefinition
+
+        p = np.asarray(point, dtype=float).reshape(3)
+        n = np.asarray(normal, dtype=float).reshape(3)
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(n)) and np.linalg.norm(n) > 0):
+            raise ModelError(f"rigid plane '{name}': point {point!r} and normal {normal!r} must be finite, the normal "
+                             "non-zero.")
+        self.contacts.append(RigidPlaneDefinition(nodes, p, n / np.linalg.norm(n), ContactSettings(**settings),
+                                                  name))
+
     # --- finalize ------------------------------------------------------------------------------------------
     def finalize(self, device: str = "cpu") -> Model:
         """Validate, compute element data and upload everything to ``device`` (the one upload point)."""
@@ -415,6 +449,9 @@ class ModelBuilder:
         model.element_dt = dt_elem
         model.critical_element = int(np.argmin(dt_elem))
         model.stable_dt = float(dt_elem[model.critical_element])
+        model.stable_dt_elements = model.stable_dt
+        model.contacts = list(self.contacts)
+        _penalty_time_step(model, mass)
 
         # boundary conditions
         mask = np.zeros(n, dtype=np.int32)
@@ -498,6 +535,27 @@ class ModelBuilder:
         log.info("model: %d nodes, %d elements, stable Δt %.4g s (%s)", n, model.element_count, model.stable_dt,
                  model.describe_element(model.critical_element))
         return model
+
+
+def _penalty_time_step(model, mass) -> None:
+    """DESIGN §1.10: penalty springs lower the step to 2/√(ω_max² + k_p (1/m_s + 1/m_m)); kinematic contact does
+    not change it (§1.8)."""
+    from .contact import CrackContactDefinition
+
+    omega = 2.0 / model.stable_dt
+    for c in model.contacts:
+        s = c.settings
+        if s.method != "penalty":
+            continue
+        if isinstance(c, CrackContactDefinition):
+            inv = 1.0 / mass[c.crack.minus_nodes]
+            inv = inv + 1.0 / np.max(mass[c.crack.plus_nodes]) if c.crack.plus_nodes.size else inv
+        else:
+            inv = 1.0 / mass[_resolve_nodes(c.nodes, model.node_sets, model.node_count, "rigid plane")]
+        dt = 2.0 / np.sqrt(omega**2 + s.penalty * inv.max())
+        if dt < model.stable_dt:
+            log.info("penalty contact lowers the stable step from %.4g s to %.4g s", model.stable_dt, dt)
+            model.stable_dt = float(dt)
 
 
 def _dedupe_shapes(X: np.ndarray):

@@ -17,7 +17,7 @@ from .kernels.energy import (E_HOURGLASS, E_KINETIC, E_KINETIC_NODAL, E_STRAIN, 
                              W_DAMPING, W_EXTERNAL, W_FRICTION)
 from .kernels.output import gather_nodal_history
 
-__all__ = ["HistoryRecorder", "EnergyRecorder", "EnergyRecord", "energy_record"]
+__all__ = ["HistoryRecorder", "EnergyRecorder", "EnergyRecord", "energy_record", "ContactRecorder"]
 
 _QUANTITIES = (("u", "m"), ("v", "m/s"), ("a", "m/s^2"))
 
@@ -205,6 +205,44 @@ class HistoryRecorder:
 
     def close(self) -> None:
         self.flush()
+        if self._file:
+            self._file.close()
+            self._file = None
+
+
+class ContactRecorder:
+    """Contact history on sampling steps (DESIGN §2.5): pairs, forces, iterations, penetrations.
+
+    Columns: t [s], active pairs, paired slaves, normal-correction iterations, Σ normal force [N], Σ friction force
+    [N], residual penetration after the correction [m], predicted penetration before it [m].
+    """
+
+    FIELDS = ("t_s", "active", "paired", "iterations", "normal_force_N", "friction_force_N",
+              "residual_penetration_m", "predicted_penetration_m")
+
+    def __init__(self, path: str | None = None):
+        self.rows: list[tuple] = []
+        self.path = path
+        self._file = None
+        if path:
+            self._file = open(path, "w", buffering=1)
+            self._file.write("# warpcrack contact history; forces in N, lengths in m, time in s\n")
+            self._file.write(",".join(self.FIELDS) + "\n")
+
+    def add(self, time_s: float, contact) -> None:
+        fn, ft = contact.resultants()
+        last = contact.last
+        row = (time_s, last.get("active", 0), last.get("paired", 0), last.get("iterations", 0), fn, ft,
+               last.get("residual_m", 0.0), last.get("penetration_predicted", 0.0))
+        self.rows.append(row)
+        if self._file:
+            self._file.write(",".join(f"{v:.9g}" if isinstance(v, float) else str(v) for v in row) + "\n")
+
+    def as_arrays(self) -> dict:
+        data = np.array(self.rows, dtype=float).reshape(-1, len(self.FIELDS))
+        return {f: data[:, k] for k, f in enumerate(self.FIELDS)}
+
+    def close(self) -> None:
         if self._file:
             self._file.close()
             self._file = None

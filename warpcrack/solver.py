@@ -20,10 +20,11 @@ import warp as wp
 
 from .kernels.energy import ENERGY_SLOTS
 from .kernels.hex8r import eval_hex8r_internal_force_kernel
-from .kernels.integrate import advance_clock, integrate_central_difference_kernel
+from .kernels.integrate import (CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY, advance_clock,
+                                integrate_central_difference_kernel)
 from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .model import Model, State
-from .output import EnergyRecorder, HistoryRecorder, energy_record
+from .output import ContactRecorder, EnergyRecorder, HistoryRecorder, energy_record
 
 __all__ = ["ExplicitSolver", "Simulation", "RunResult", "DivergenceError", "TimeStepError", "internal_force"]
 
@@ -51,6 +52,13 @@ class ExplicitSolver:
         self.model = model
         self.state = state
         self.control = control if control is not None else model.control
+        self.contact = None
+        self._contact_mode = CONTACT_NONE
+        if model.contacts:
+            from .contact import ContactSystem
+
+            self.contact = ContactSystem(model, state)
+            self._contact_mode = CONTACT_PENALTY if self.contact.method == "penalty" else CONTACT_KINEMATIC
         self._steps = {False: self._record(energy=False), True: self._record(energy=True)}
         self._advance = wp.launch(advance_clock, dim=1, inputs=[state.clock], device=model.device, record_cmd=True)
 
@@ -82,13 +90,14 @@ class ExplicitSolver:
         m, s, c = self.model, self.state, self.control
         cmds = self._element_launches(energy)
         kernel = integrate_central_difference_kernel(
-            energy=energy, alpha_damping=m.alpha > 0.0, gravity=bool(np.any(m.gravity != 0.0)))
+            energy=energy, alpha_damping=m.alpha > 0.0, gravity=bool(np.any(m.gravity != 0.0)),
+            contact=self._contact_mode)
         cmds.append(wp.launch(
             kernel, dim=m.node_count,
             inputs=[m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, wp.vec3(*m.gravity.tolist()), float(m.alpha),
                     c.load_offsets, c.load_force, c.load_amplitude, c.amp_kind, c.amp_params, c.table_t, c.table_v,
-                    s.clock, s.f_int, s.f_damp, s.u, s.v_half, s.w_ext, s.w_damp],
-            outputs=[s.a, s.energy], device=m.device, record_cmd=True))
+                    s.clock, s.f_int, s.f_damp, s.u, s.v_half, s.w_ext, s.w_damp, s.f_contact, s.w_contact],
+            outputs=[s.a, s.f_ext_n, s.f_damp_n, s.energy], device=m.device, record_cmd=True))
         return cmds
 
     def step(self, energy: bool = False) -> None:
@@ -99,8 +108,15 @@ class ExplicitSolver:
         # internal force f_int(u_n) and damping force (β K v_{n−½}, bulk viscosity, viscous hourglass)
         for cmd in elements:
             cmd.launch()
-        # external force f_ext(t_n), E2 → a_n, E3 → v_{n+½}, E4 → u_{n+1}, prescribed dofs
+        if self._contact_mode == CONTACT_PENALTY:
+            # penalty contact force k_p δ(u_n), applied like an external force (DESIGN §1.10)
+            self.contact.penalty_force(energy)
+        # external force f_ext(t_n), E2 → a_n, E3 → v_{n+½}, E4 → u_{n+1}, prescribed dofs; with kinematic
+        # contact this is the predictor a*, v*, u* (DESIGN §1.8 step 1)
         integrate.launch()
+        if self._contact_mode == CONTACT_KINEMATIC:
+            # search, iterated normal correction, friction, corrector (DESIGN §1.8 steps 2–5)
+            self.contact.correct(energy)
 
     def advance_clock(self) -> None:
         """t_{n+1} = t_n + Δt_{n+1} on the device (after outputs of step n were sampled)."""
@@ -134,6 +150,9 @@ class RunResult:
         energy: Energy-balance columns (see ``EnergyRecord.FIELDS``).
         energy_balance_error: Largest balance error seen.
         files: Files written (absolute paths).
+        contact: Contact history columns (``ContactRecorder.FIELDS``), empty without contact.
+        max_penetration: Largest residual penetration after the contact correction over the run [m].
+        contact_stats: Candidate rebuilds and increments whose correction hit the iteration cap.
     """
 
     steps: int
@@ -144,6 +163,9 @@ class RunResult:
     energy: dict
     energy_balance_error: float
     files: list
+    contact: dict = dataclasses.field(default_factory=dict)
+    max_penetration: float = 0.0
+    contact_stats: dict = dataclasses.field(default_factory=dict)
 
     @property
     def steps_per_second(self) -> float:
@@ -208,6 +230,8 @@ class Simulation:
         self._set_clock(dt_prev=0.0, dt_next=self.dt)
         self.history = HistoryRecorder(model, self.history_sets, self._path("history.csv"), per_node=per_node)
         self.energy = EnergyRecorder(self._path("energy.csv"))
+        self.contact = ContactRecorder(self._path("contact.csv")) if self.solver.contact is not None else None
+        self.max_residual_penetration = 0.0
 
     def _path(self, name):
         return os.path.join(self.output_dir, name) if self.output_dir else None
@@ -259,8 +283,13 @@ class Simulation:
                 want_energy = n % energy_every == 0
                 check = want_energy or n % self.check_interval == 0
                 self.solver.step(energy=check)
+                if self.solver.contact is not None:
+                    self.max_residual_penetration = max(self.max_residual_penetration,
+                                                        self.solver.contact.max_residual)
                 if n % hist_every == 0:
                     self.history.sample(self.state, self.time)
+                    if self.contact is not None:
+                        self.contact.add(self.time, self.solver.contact)
                 if check:
                     self._check_energy(want_energy)
                 self.solver.advance_clock()
@@ -325,8 +354,7 @@ class Simulation:
                 k = int(np.argmin(dts))
                 if dts[k] < best_dt:
                     best, best_dt = b.first_element + int(hit[k]), dts[k]
-        self.history.close()
-        self.energy.close()
+        self.close()
         msg = (f"run diverged at step {self.step_count}, t = {self.time:.6g} s, dt = {self.dt:.4g} s "
                f"(stable estimate {m.stable_dt:.4g} s): {reason}. Worst {m.describe_node(node)} "
                f"(|v| = {np.linalg.norm(v[node]):.4g} m/s)")
@@ -338,10 +366,16 @@ class Simulation:
         raise DivergenceError(msg)
 
     def _result(self, steps: int, wall: float) -> RunResult:
-        files = [p for p in (self.history.path, self.energy.path) if p]
+        files = [p for p in (self.history.path, self.energy.path, self.contact.path if self.contact else None) if p]
+        c = self.solver.contact
         return RunResult(steps=steps, time=self.time, dt=self.dt, wall_s=wall, history=self.history.result(),
-                         energy=self.energy.as_arrays(), energy_balance_error=self.energy.max_error, files=files)
+                         energy=self.energy.as_arrays(), energy_balance_error=self.energy.max_error, files=files,
+                         contact=self.contact.as_arrays() if self.contact else {},
+                         max_penetration=self.max_residual_penetration,
+                         contact_stats={"rebuilds": c.rebuilds, "nonconverged": c.nonconverged} if c else {})
 
     def close(self) -> None:
         self.history.close()
         self.energy.close()
+        if self.contact is not None:
+            self.contact.close()

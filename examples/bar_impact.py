@@ -1,0 +1,142 @@
+"""Elastic bar striking a rigid wall (VERIFICATION rung 14), kinematic contact against a rigid plane.
+
+L = 0.2 m, square section 0.02 m, E = 200 GPa, ν = 0.3, ρ = 8000 kg/m³, lateral displacements constrained (so the
+wave speed is c_p = √(E(1−ν)/(ρ(1+ν)(1−2ν))) = 5801 m/s), initial gap 2 mm, v₀ = 100 m/s toward the wall.
+Analytic: contact starts at gap/v₀ = 20 µs, lasts 2L/c_p = 68.95 µs, contact stress ρ c_p v₀ = 4.64 GPa.
+
+    python examples/bar_impact.py            # plot in runs/bar_impact/contact_force.png
+    python examples/bar_impact.py --quick --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+import numpy as np
+import warp as wp
+
+import warpcrack as wc
+from warpcrack.mesh import Layer, box_mesh
+
+L, A_SIDE, GAP, V0 = 0.2, 0.02, 2e-3, 100.0
+BAR = wc.Isotropic(2e11, 0.3, 8000.0, name="steel")
+
+
+def p_wave_speed(mat=BAR) -> float:
+    lam, mu = mat.lame
+    return float(np.sqrt((lam + 2 * mu) / mat.rho))
+
+
+def analytic(v0=V0):
+    c = p_wave_speed()
+    return {"analytic_onset_s": GAP / v0, "analytic_duration_s": 2 * L / c,
+            "analytic_contact_stress_pa": BAR.rho * c * v0}
+
+
+def build_model(nx=100, element="hex8r", device="cpu", method="kinematic", penalty=0.0, v0=V0):
+    mesh = box_mesh(L, A_SIDE, [Layer(A_SIDE, 1, "bar", BAR)], nx, 1)
+    builder = mesh.to_builder(element=element)
+    builder.fix(np.arange(mesh.points.shape[0]), dofs="yz")  # laterally constrained bar
+    builder.set_initial_velocity((-v0, 0.0, 0.0))
+    builder.add_rigid_plane("xmin", point=(-GAP, 0.0, 0.0), normal=(1.0, 0.0, 0.0), name="wall", method=method,
+                            penalty=penalty)
+    return builder.finalize(device)
+
+
+def contact_window(t, force, penetration=None, approach_speed=None):
+    """Onset and duration [s] of the first contact and its plateau force (median while in contact) [N].
+
+    The first step that carries force found the faces interpenetrating by δ at its end, t + Δt; with the approach
+    speed known, contact began at t + Δt − δ/v. Without it the onset is taken as that step's time.
+    """
+    on = np.flatnonzero(force > 0.0)
+    if on.size == 0:
+        return float("nan"), float("nan"), 0.0
+    first = on[0]
+    off = np.flatnonzero(force[first:] <= 0.0)
+    last = first + (off[0] if off.size else force.size - first)
+    dt = t[1] - t[0]
+    onset = t[first]
+    if penetration is not None and approach_speed:
+        onset = t[first] + dt - penetration[first] / approach_speed
+    end = t[last - 1] + dt
+    return float(onset), float(end - onset), float(np.median(force[first:last]))
+
+
+def run(nx=100, element="hex8r", device="cpu", out_dir=None, t_end=1.2e-4, method="kinematic", penalty=0.0,
+        dt=None, force_dt=False):
+    model = build_model(nx, element, device, method, penalty)
+    sim = wc.Simulation(model, dt=dt, force_dt=force_dt, output_dir=out_dir, history_sets=["xmax"],
+                        energy_tolerance=None)
+    result = sim.run(t_end=t_end)
+    c = result.contact
+    t, force = c["t_s"], c["normal_force_N"]
+    onset, duration, plateau = contact_window(t, force, c["predicted_penetration_m"], V0)
+    out = {
+        "contact_onset_s": onset,
+        "contact_duration_s": duration,
+        **analytic(),
+        "peak_contact_stress_pa": float(force.max() / A_SIDE**2),
+        "plateau_contact_stress_pa": plateau / A_SIDE**2,
+        "max_penetration_m": result.max_penetration,
+        "dt_s": result.dt,
+        "stable_dt_s": model.stable_dt,
+        "steps": result.steps,
+        "wall_s": result.wall_s,
+        "energy_balance_error": result.energy_balance_error,
+        "method": method,
+        "elements": model.element_count,
+    }
+    return out, (t, force)
+
+
+def plot(path, t, force, numbers):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(t * 1e6, force / A_SIDE**2 / 1e9, "k-", lw=1, label="warpcrack (kinematic contact)")
+    on, dur = numbers["analytic_onset_s"], numbers["analytic_duration_s"]
+    ax.axvline(on * 1e6, color="C3", ls="--", label="analytic onset / end")
+    ax.axvline((on + dur) * 1e6, color="C3", ls="--")
+    ax.axhline(numbers["analytic_contact_stress_pa"] / 1e9, color="C0", ls=":", label="ρ c_p v₀")
+    ax.set_xlabel("time [µs]")
+    ax.set_ylabel("contact stress [GPa]")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--nx", type=int, default=None, help="elements along the bar (default 200, quick 50)")
+    p.add_argument("--element", default="hex8r", choices=sorted(wc.ELEMENT_TYPES))
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--quick", action="store_true")
+    p.add_argument("--out", default="runs/bar_impact")
+    p.add_argument("--json", default=None)
+    args = p.parse_args(argv)
+    nx = args.nx or (50 if args.quick else 200)
+    with wp.ScopedDevice(args.device):
+        numbers, (t, force) = run(nx, args.element, args.device, args.out)
+    os.makedirs(args.out, exist_ok=True)
+    png = os.path.join(args.out, "contact_force.png")
+    plot(png, t, force, numbers)
+    numbers["plot_png"] = png
+    for k in ("contact_onset_s", "analytic_onset_s", "contact_duration_s", "analytic_duration_s",
+              "plateau_contact_stress_pa", "analytic_contact_stress_pa", "peak_contact_stress_pa",
+              "max_penetration_m", "dt_s"):
+        print(f"{k:28s} {numbers[k]:.6g}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(numbers, fh, indent=2)
+    return numbers
+
+
+if __name__ == "__main__":
+    main()

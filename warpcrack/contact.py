@@ -1,0 +1,381 @@
+"""Contact definitions and the kinematic predictor/corrector launcher (DESIGN §1.7, §1.8, §1.10, §2.3).
+
+Contacts are defined on the builder (``ModelBuilder.add_crack_contact``, ``add_rigid_plane``) and become a
+``ContactSystem`` inside the solver: fixed-capacity candidate buffers per slave node filled by a Warp HashGrid
+search over the master faces, rebuilt only when a crack node has moved more than half the search skin since the
+last build; per step a projection of every slave onto its candidates, the iterated normal correction, the friction
+pass (skipped at μ = 0), and the corrector.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+
+import numpy as np
+import warp as wp
+
+from .kernels import contact as kc
+
+__all__ = ["ContactSettings", "ContactError", "CrackContactDefinition", "RigidPlaneDefinition", "ContactSystem"]
+
+log = logging.getLogger(__name__)
+
+METHODS = ("kinematic", "penalty")
+WEIGHTINGS = ("balanced", "master_slave")
+
+
+class ContactError(RuntimeError):
+    """Contact cannot be enforced as asked (pair-buffer overflow, bad settings)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ContactSettings:
+    """How a contact pair is enforced.
+
+    Attributes:
+        method: ``"kinematic"`` (DESIGN §1.8, default) or ``"penalty"`` (§1.10, comparison only).
+        mu: Coulomb friction coefficient μ ≥ 0 (0 skips the friction pass).
+        weighting: ``"balanced"`` (each face acts once as slave with partition ½) or ``"master_slave"`` (the
+            '−' face is slave, the '+' face master).
+        penalty: Penalty stiffness k_p [N/m] per slave node (penalty method only).
+        skin: Search skin [m]; default half the largest master face size.
+        tolerance: Residual penetration tolerance relative to the local element size (DESIGN: 1e-6).
+        max_iterations: Cap on the normal-correction iterations per increment.
+        friction_iterations: Jacobi passes of the friction correction per increment.
+        overclosure_steps: Increments over which an initial overclosure is removed.
+    """
+
+    method: str = "kinematic"
+    mu: float = 0.0
+    weighting: str = "balanced"
+    penalty: float = 0.0
+    skin: float | None = None
+    tolerance: float = 1e-6
+    max_iterations: int = 50
+    friction_iterations: int = 4
+    overclosure_steps: int = 100
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError(f"contact method {self.method!r}: use one of {METHODS}.")
+        if self.weighting not in WEIGHTINGS:
+            raise ValueError(f"contact weighting {self.weighting!r}: use one of {WEIGHTINGS}.")
+        if not (np.isfinite(self.mu) and self.mu >= 0):
+            raise ValueError(f"friction coefficient mu = {self.mu!r} must be finite and ≥ 0.")
+        if self.method == "penalty":
+            if not (np.isfinite(self.penalty) and self.penalty > 0):
+                raise ValueError(f"penalty contact needs a stiffness penalty > 0 N/m, got {self.penalty!r}.")
+            if self.mu > 0:
+                raise ValueError("penalty contact is kept for comparison of the normal response only; friction "
+                                 "(mu > 0) needs method='kinematic'.")
+        if self.skin is not None and not (np.isfinite(self.skin) and self.skin > 0):
+            raise ValueError(f"search skin {self.skin!r} must be > 0 m.")
+        if not (0 < self.tolerance < 1):
+            raise ValueError(f"contact tolerance {self.tolerance!r} must be in (0, 1) (relative to element size).")
+        if int(self.max_iterations) < 1 or int(self.friction_iterations) < 1 or int(self.overclosure_steps) < 1:
+            raise ValueError("max_iterations, friction_iterations and overclosure_steps must be ≥ 1.")
+
+
+@dataclasses.dataclass
+class CrackContactDefinition:
+    """Contact between the two faces of a crack (``warpcrack.crack.Crack``)."""
+
+    crack: object
+    settings: ContactSettings
+
+
+@dataclasses.dataclass
+class RigidPlaneDefinition:
+    """Slave nodes against a fixed rigid plane through ``point`` with outward normal ``normal``."""
+
+    nodes: object
+    point: np.ndarray
+    normal: np.ndarray
+    settings: ContactSettings
+    name: str = "plane"
+
+
+def _face_size(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """√(area) of each face (quads as two triangles; -1 padded triangles)."""
+    a, b, c = points[faces[:, 0]], points[faces[:, 1]], points[faces[:, 2]]
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    quad = faces[:, 3] >= 0
+    if quad.any():
+        d = points[faces[quad, 3]]
+        area[quad] += 0.5 * np.linalg.norm(np.cross(c[quad] - a[quad], d - a[quad]), axis=1)
+    return np.sqrt(area)
+
+
+class _Direction:
+    """One slave set against one master (a face set or a rigid plane), with its buffers on the device."""
+
+    def __init__(self, name, model, slaves, settings, partition, faces=None, plane=None, slave_size=None):
+        d = model.device
+        self.name = name
+        self.settings = settings
+        self.partition = float(partition)
+        self.slave_ids = np.asarray(slaves, dtype=np.int64)
+        self.count = self.slave_ids.size
+        self.slaves = wp.array(self.slave_ids.astype(np.int32), dtype=wp.int32, device=d)
+        self.plane = plane
+        self.tolerance_length = wp.array(np.asarray(slave_size, dtype=np.float32), dtype=wp.float32, device=d)
+        n = self.count
+        self.c_face = wp.full(n, wp.vec4i(-1, -1, -1, -1), dtype=wp.vec4i, device=d)
+        self.c_weight = wp.zeros(n, dtype=wp.vec4, device=d)
+        self.c_normal = wp.zeros(n, dtype=wp.vec3, device=d)
+        self.c_gap = wp.zeros(n, dtype=wp.float32, device=d)
+        self.c_w = wp.zeros(n, dtype=wp.float32, device=d)
+        self.c_lambda = wp.zeros(n, dtype=wp.float32, device=d)
+        self.c_friction = wp.zeros(n, dtype=wp.vec3, device=d)
+        self.overclosure = wp.zeros(n, dtype=wp.float32, device=d)
+        if faces is not None:
+            f = np.asarray(faces, dtype=np.int64)
+            padded = np.full((f.shape[0], 4), -1, dtype=np.int32)
+            padded[:, : f.shape[1]] = f
+            self.face_ids = padded
+            self.faces = wp.array(padded, dtype=wp.vec4i, device=d)
+            self.face_is_quad = wp.array((padded[:, 3] >= 0).astype(np.int32), dtype=wp.int32, device=d)
+            X = model.coords
+            cent = np.where(padded[:, :, None] >= 0, X[np.maximum(padded, 0)], 0.0).sum(1) / \
+                (padded >= 0).sum(1)[:, None]
+            reach = np.max(np.where(padded >= 0, np.linalg.norm(X[np.maximum(padded, 0)] - cent[:, None], axis=2),
+                                    0.0))
+            size = float(_face_size(X, padded).max())
+            self.skin = settings.skin if settings.skin is not None else 0.5 * size
+            self.radius = float(reach + self.skin)
+            self.centroids = wp.zeros(f.shape[0], dtype=wp.vec3, device=d)
+            self.candidates = wp.full((n, kc.CANDIDATES_MAX), -1, dtype=wp.int32, device=d)
+            self.candidate_count = wp.zeros(n, dtype=wp.int32, device=d)
+            self.u_at_build = wp.zeros(n, dtype=wp.vec3, device=d)
+            span = np.ptp(X, axis=0).max()
+            dim = int(np.clip(np.ceil(span / self.radius), 8, 128))
+            self.grid = wp.HashGrid(dim, dim, dim, device=d)
+        else:
+            self.faces = None
+            self.skin = np.inf
+
+    @property
+    def master_node_ids(self) -> np.ndarray:
+        return np.unique(self.face_ids[self.face_ids >= 0]) if self.faces is not None else np.zeros(0, np.int64)
+
+
+class ContactSystem:
+    """All contact pairs of a model, with the launches of one increment (DESIGN §2.3).
+
+    Attributes:
+        directions: Slave→master sets (two per crack with balanced weighting).
+        iterations: Normal-correction iterations used in the last increment.
+        nonconverged: Increments whose correction stopped at the iteration cap.
+        rebuilds: Candidate (hash-grid) rebuilds so far.
+    """
+
+    def __init__(self, model, state):
+        self.model = model
+        self.state = state
+        d = model.device
+        self.directions: list[_Direction] = []
+        for k, c in enumerate(model.contacts):
+            s = c.settings
+            if isinstance(c, CrackContactDefinition):
+                cr = c.crack
+                front = set(np.asarray(cr.front_nodes).tolist())
+                minus = np.array([i for i in cr.minus_nodes if i not in front], dtype=np.int64)
+                plus = np.array([i for i in cr.plus_nodes if i not in front], dtype=np.int64)
+                size_minus = _node_size(model.coords, cr.minus_faces, minus)
+                size_plus = _node_size(model.coords, cr.plus_faces, plus)
+                if s.weighting == "balanced":
+                    self.directions.append(_Direction(f"{cr.name}:-", model, minus, s, 0.5, faces=cr.plus_faces,
+                                                      slave_size=size_minus))
+                    self.directions.append(_Direction(f"{cr.name}:+", model, plus, s, 0.5, faces=cr.minus_faces,
+                                                      slave_size=size_plus))
+                else:
+                    self.directions.append(_Direction(f"{cr.name}:-", model, minus, s, 1.0, faces=cr.plus_faces,
+                                                      slave_size=size_minus))
+            else:
+                nodes = model.node_set(c.nodes, where=f"rigid plane '{c.name}'")
+                size = np.full(nodes.size, _mesh_size(model))
+                self.directions.append(_Direction(c.name, model, nodes, s, 1.0, plane=(c.point, c.normal),
+                                                  slave_size=size))
+        ids = [dr.slave_ids for dr in self.directions] + [dr.master_node_ids for dr in self.directions]
+        self.node_ids = np.unique(np.concatenate(ids)) if ids else np.zeros(0, np.int64)
+        self.nodes = wp.array(self.node_ids.astype(np.int32), dtype=wp.int32, device=d)
+        n = model.node_count
+        self.force_n = wp.zeros(n, dtype=wp.vec3, device=d)
+        self.force_t = wp.zeros(n, dtype=wp.vec3, device=d)
+        self.dforce = wp.zeros(n, dtype=wp.vec3, device=d)
+        self.stats = wp.zeros(kc.STAT_SLOTS, dtype=wp.float32, device=d)
+        self.istats = wp.zeros(kc.ISTAT_SLOTS, dtype=wp.int32, device=d)
+        self.method = self.directions[0].settings.method if self.directions else "kinematic"
+        if any(dr.settings.method != self.method for dr in self.directions):
+            raise ContactError("all contact pairs of one model must use the same method (kinematic or penalty).")
+        self.friction = any(dr.settings.mu > 0 for dr in self.directions)
+        self.iterations = 0
+        self.nonconverged = 0
+        self.rebuilds = 0
+        self.max_residual = 0.0
+        self.max_residual_relative = 0.0
+        self.last = {}
+        self._stale = True
+
+    # --- search --------------------------------------------------------------------------------------------
+    def rebuild(self, u) -> None:
+        """Refill the candidate buffers from a hash grid over the current master-face centroids."""
+        d = self.model.device
+        self.istats.zero_()
+        for dr in self.directions:
+            if dr.faces is None:
+                continue
+            wp.launch(kc.eval_face_centroids, dim=dr.faces.shape[0], inputs=[dr.faces, self.model.x0, u],
+                      outputs=[dr.centroids], device=d)
+            dr.grid.build(dr.centroids, dr.radius)
+            wp.launch(kc.find_contact_candidates, dim=dr.count,
+                      inputs=[dr.grid.id, dr.slaves, dr.faces, self.model.x0, dr.radius, u, dr.centroids],
+                      outputs=[dr.candidates, dr.candidate_count, dr.u_at_build, self.istats], device=d)
+        overflow = int(self.istats.numpy()[kc.ISTAT_OVERFLOW])
+        if overflow:
+            raise ContactError(
+                f"contact search: {overflow} slave node(s) found more than {int(kc.CANDIDATES_MAX)} candidate master "
+                "faces within the search radius; no pair is dropped silently. Reduce the search skin "
+                "(ContactSettings.skin) or check for a badly distorted crack-face mesh.")
+        self.rebuilds += 1
+        self._stale = False
+
+    def _predict(self, u) -> np.ndarray:
+        m, d = self.model, self.model.device
+        self.stats.zero_()
+        self.istats.zero_()
+        steps = float(self.directions[0].settings.overclosure_steps) if self.directions else 1.0
+        for dr in self.directions:
+            common_out = [dr.c_face, dr.c_weight, dr.c_normal, dr.c_gap, dr.c_w, dr.c_lambda, dr.c_friction,
+                          self.stats, self.istats]
+            if dr.faces is None:
+                p, nrm = dr.plane
+                wp.launch(kc.predict_plane_contact, dim=dr.count,
+                          inputs=[dr.slaves, m.x0, m.mass, m.bc_mask, wp.vec3(*p), wp.vec3(*nrm),
+                                  dr.tolerance_length, float(dr.settings.overclosure_steps), self.state.clock, u,
+                                  dr.overclosure], outputs=common_out, device=d)
+            else:
+                wp.launch(kc.predict_crack_contact, dim=dr.count,
+                          inputs=[dr.slaves, dr.faces, dr.face_is_quad, m.x0, m.mass, m.bc_mask, dr.tolerance_length,
+                                  float(dr.settings.overclosure_steps), self.state.clock, u, dr.candidates,
+                                  dr.candidate_count, dr.u_at_build, dr.overclosure],
+                          outputs=common_out, device=d)
+        del steps
+        return self.stats.numpy().copy(), self.istats.numpy().copy()
+
+    def pair(self, u):
+        """Search (rebuilding candidates when stale) and project every slave in configuration u."""
+        if self._stale:
+            self.rebuild(u)
+        stats, istats = self._predict(u)
+        skin = min(dr.skin for dr in self.directions)
+        if stats[kc.STAT_STALE] > 0.5 * skin:
+            self.rebuild(u)
+            stats, istats = self._predict(u)
+        return stats, istats
+
+    # --- kinematic correction ------------------------------------------------------------------------------
+    def correct(self, energy: bool) -> None:
+        """DESIGN §1.8 steps 2–5 on the predicted state (u*, v*, a*)."""
+        s, m, d = self.state, self.model, self.model.device
+        stats, istats = self.pair(s.u)
+        self.last = {"active": int(istats[kc.ISTAT_ACTIVE]), "paired": int(istats[kc.ISTAT_PAIRED]),
+                     "penetration_predicted": float(stats[kc.STAT_MAX_PENETRATION])}
+        self.iterations = 0
+        self.max_residual = 0.0
+        if istats[kc.ISTAT_ACTIVE] == 0:
+            self.last.update(iterations=0, residual_m=0.0)
+            if energy:  # the work done by contact so far still belongs in the balance
+                self._apply(energy)
+            return
+        tol = min(dr.settings.tolerance for dr in self.directions)
+        cap = max(dr.settings.max_iterations for dr in self.directions)
+        converged = False
+        residual = rel = 0.0
+        for it in range(cap + 1):
+            self.stats.zero_()
+            for dr in self.directions:
+                wp.launch(kc.correct_crack_contact_normal, dim=dr.count,
+                          inputs=[dr.slaves, m.x0, m.mass, m.bc_mask, dr.tolerance_length, dr.partition, s.clock,
+                                  s.u, self.force_n, dr.c_face, dr.c_weight, dr.c_normal, dr.c_gap, dr.c_w],
+                          outputs=[dr.c_lambda, self.dforce, self.stats], device=d)
+            wp.launch(kc.accumulate_contact_force, dim=self.node_ids.size, inputs=[self.nodes, self.dforce],
+                      outputs=[self.force_n], device=d)
+            st = self.stats.numpy()
+            rel, residual = float(st[kc.STAT_MAX_GAP]), float(st[kc.STAT_RESIDUAL])
+            if it > 0 and rel <= tol:
+                converged = True
+                break
+            self.iterations = it + 1
+        if not converged:
+            self.nonconverged += 1
+            log.warning("kinematic contact did not converge in %d iterations: residual %.3g of the element size",
+                        cap, rel)
+        self.max_residual = residual
+        self.max_residual_relative = rel
+        if self.friction:
+            for _ in range(max(dr.settings.friction_iterations for dr in self.directions)):
+                for dr in self.directions:
+                    if dr.settings.mu <= 0:
+                        continue
+                    wp.launch(kc.correct_crack_contact_friction, dim=dr.count,
+                              inputs=[dr.slaves, m.mass, m.bc_mask, float(dr.settings.mu), dr.partition, s.clock,
+                                      s.v_half, self.force_n, self.force_t, dr.c_face, dr.c_weight, dr.c_normal,
+                                      dr.c_w, dr.c_lambda],
+                              outputs=[dr.c_friction, self.dforce], device=d)
+                wp.launch(kc.accumulate_contact_force, dim=self.node_ids.size, inputs=[self.nodes, self.dforce],
+                          outputs=[self.force_t], device=d)
+        self._apply(energy)
+        self.last.update(iterations=self.iterations, residual_m=residual, residual_relative=rel)
+
+    def _apply(self, energy: bool) -> None:
+        """Corrector (DESIGN §1.8 step 5) on the contact nodes, with their energy terms."""
+        s, m = self.state, self.model
+        wp.launch(kc.apply_contact_correction, dim=self.node_ids.size,
+                  inputs=[self.nodes, m.mass, m.bc_mask, s.clock, int(energy), s.f_ext_n, s.f_damp_n],
+                  outputs=[self.force_n, self.force_t, s.a, s.v_half, s.u, s.w_ext, s.w_damp, s.w_contact,
+                           s.w_friction, s.energy], device=m.device)
+
+    # --- penalty -------------------------------------------------------------------------------------------
+    def penalty_force(self, energy: bool) -> None:
+        """DESIGN §1.10: f_N = k_p δ from u_n into state.f_contact (before the update)."""
+        s, m, d = self.state, self.model, self.model.device
+        stats, istats = self.pair(s.u)
+        self.last = {"active": int(istats[kc.ISTAT_ACTIVE]), "paired": int(istats[kc.ISTAT_PAIRED]),
+                     "penetration_predicted": float(stats[kc.STAT_MAX_PENETRATION]), "iterations": 0,
+                     "residual_m": float(stats[kc.STAT_MAX_PENETRATION])}
+        self.max_residual = float(stats[kc.STAT_MAX_PENETRATION])
+        for dr in self.directions:
+            wp.launch(kc.eval_penalty_contact_force, dim=dr.count,
+                      inputs=[dr.slaves, m.x0, float(dr.settings.penalty), dr.partition, int(energy), s.u, dr.c_face,
+                              dr.c_weight, dr.c_normal, dr.c_gap],
+                      outputs=[s.f_contact, dr.c_lambda, self.stats], device=d)
+
+    def resultants(self) -> tuple[float, float]:
+        """(Σ normal force, Σ friction force magnitude) [N] over all constraints, as applied in the last step."""
+        self.stats.zero_()
+        for dr in self.directions:
+            wp.launch(kc.sum_contact_forces, dim=dr.count, inputs=[dr.c_lambda, dr.c_friction],
+                      outputs=[self.stats], device=self.model.device)
+        st = self.stats.numpy()
+        return float(st[kc.STAT_NORMAL_FORCE]), float(st[kc.STAT_FRICTION_FORCE])
+
+
+def _node_size(points, faces, nodes) -> np.ndarray:
+    """Local element size at each node: the mean √area of the faces that use it."""
+    faces = np.asarray(faces)
+    size = _face_size(points, np.pad(faces, ((0, 0), (0, 4 - faces.shape[1])), constant_values=-1))
+    acc = np.zeros(points.shape[0])
+    cnt = np.zeros(points.shape[0])
+    for k in range(faces.shape[1]):
+        np.add.at(acc, faces[:, k], size)
+        np.add.at(cnt, faces[:, k], 1)
+    out = acc[nodes] / np.maximum(cnt[nodes], 1)
+    return np.where(out > 0, out, size.mean())
+
+
+def _mesh_size(model) -> float:
+    """A characteristic element size of the model [m] (cube root of the mean element volume)."""
+    return float(np.cbrt(model.mass_host.sum() / max(model.element_count, 1) /
+                         np.mean([b.material.rho for b in model.blocks])))
