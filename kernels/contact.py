@@ -153,9 +153,15 @@ def project_on_face(p: wp.vec3, x_a: wp.vec3, x_b: wp.vec3, x_c: wp.vec3, x_d: w
         b1 = -wp.dot(r, t_xi)
         b2 = -wp.dot(r, t_eta)
         det = a11 * a22 - a12 * a12
-        if det > 0.0:
-            xi = wp.clamp(xi + (b1 * a22 - b2 * a12) / det, -1.0, 1.0)
-            eta = wp.clamp(eta + (a11 * b2 - a12 * b1) / det, -1.0, 1.0)
+        if det <= 0.0:
+            break
+        xi_new = wp.clamp(xi + (b1 * a22 - b2 * a12) / det, -1.0, 1.0)
+        eta_new = wp.clamp(eta + (a11 * b2 - a12 * b1) / det, -1.0, 1.0)
+        step = wp.abs(xi_new - xi) + wp.abs(eta_new - eta)
+        xi = xi_new
+        eta = eta_new
+        if step < 1.0e-6:
+            break
     s = wp.float32(0.25)
     w = wp.vec4(s * (1.0 - xi) * (1.0 - eta), s * (1.0 + xi) * (1.0 - eta), s * (1.0 + xi) * (1.0 + eta),
                 s * (1.0 - xi) * (1.0 + eta))
@@ -282,8 +288,11 @@ def predict_crack_contact(
     candidates: wp.array2d(dtype=wp.int32),
     candidate_count: wp.array(dtype=wp.int32),
     u_at_build: wp.array(dtype=wp.vec3),
+    centroids: wp.array(dtype=wp.vec3),
+    face_reach: wp.array(dtype=wp.float32),
     # Data in/out:
     overclosure: wp.array(dtype=wp.float32),
+    c_slot: wp.array(dtype=wp.int32),
     # Out:
     c_face: wp.array(dtype=wp.vec4i),
     c_weight: wp.array(dtype=wp.vec4),
@@ -307,11 +316,22 @@ def predict_crack_contact(
     wp.atomic_max(stats, STAT_STALE, wp.length(u_pred[node] - u_at_build[s]))
     count = candidate_count[s]
     best = float(1.0e30)
+    best_f = int(-1)
     best_face = wp.vec4i(-1, -1, -1, -1)
     best_w = wp.vec4(0.0)
     best_n = wp.vec3(0.0)
-    for j in range(count):
+    # the last step's partner first: it is almost always the answer, and then the bound below skips the rest
+    first = wp.min(wp.max(c_slot[s], 0), wp.max(count - 1, 0))
+    for jj in range(count):
+        j = jj
+        if jj == 0:
+            j = first
+        elif jj <= first:
+            j = jj - 1
         f = candidates[s, j]
+        # |x_face − p| ≥ |centroid − p| − reach: a face that cannot be closer is not projected
+        if wp.length((centroids[f] - origin) - p) - face_reach[f] > best:
+            continue
         face = faces[f]
         xa = (x0[face[0]] - origin) + u_pred[face[0]]
         xb = (x0[face[1]] - origin) + u_pred[face[1]]
@@ -322,8 +342,10 @@ def predict_crack_contact(
         w, n = project_on_face(p, xa, xb, xc, xd, face_is_quad[f])
         x_m = w[0] * xa + w[1] * xb + w[2] * xc + w[3] * xd
         d = wp.length(x_m - p)
-        if d < best:
+        if d < best or (d == best and f < best_f):  # ties go to the lower face index, as in brute force
             best = d
+            best_f = f
+            c_slot[s] = j
             best_face = face
             if face_is_quad[f] == 0:
                 best_face = wp.vec4i(face[0], face[1], face[2], -1)
@@ -711,3 +733,20 @@ def gather_crack_opening(
     out[k, 0] = c_gap[s] - wp.dot(x_m - u[node], n)
     rel = u[node] - u_m
     out[k, 1] = wp.length(rel - wp.dot(rel, n) * n)
+
+
+@wp.kernel
+def reset_contact_stats(stats: wp.array(dtype=wp.float32), istats: wp.array(dtype=wp.int32)):
+    """Zero the statistics of one phase (one launch instead of two memsets)."""
+    i = wp.tid()
+    if i < STAT_SLOTS:
+        stats[i] = 0.0
+    if i < ISTAT_SLOTS:
+        istats[i] = 0
+
+
+@wp.kernel
+def reset_contact_residual(stats: wp.array(dtype=wp.float32)):
+    """Zero the residual slots before a normal-correction pass."""
+    stats[STAT_MAX_GAP] = 0.0
+    stats[STAT_RESIDUAL] = 0.0

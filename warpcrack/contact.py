@@ -144,6 +144,11 @@ class _Direction:
             size = float(_face_size(X, padded).max())
             self.skin = settings.skin if settings.skin is not None else 0.5 * size
             self.radius = float(reach + self.skin)
+            # per-face reach (centroid to farthest node) + skin: a bound that stays valid until the next rebuild
+            face_reach = np.max(np.where(padded >= 0, np.linalg.norm(X[np.maximum(padded, 0)] - cent[:, None],
+                                                                     axis=2), 0.0), axis=1) + 2.0 * self.skin
+            self.face_reach = wp.array(face_reach.astype(np.float32), dtype=wp.float32, device=d)
+            self.c_slot = wp.zeros(n, dtype=wp.int32, device=d)
             self.centroids = wp.zeros(f.shape[0], dtype=wp.vec3, device=d)
             self.candidates = wp.full((n, kc.CANDIDATES_MAX), -1, dtype=wp.int32, device=d)
             self.candidate_count = wp.zeros(n, dtype=wp.int32, device=d)
@@ -217,6 +222,7 @@ class ContactSystem:
         self.max_residual_relative = 0.0
         self.last = {}
         self._stale = True
+        self._record()
 
     # --- search --------------------------------------------------------------------------------------------
     def rebuild(self, u) -> None:
@@ -241,123 +247,133 @@ class ContactSystem:
         self.rebuilds += 1
         self._stale = False
 
-    def _predict(self, u) -> np.ndarray:
-        m, d = self.model, self.model.device
-        self.stats.zero_()
-        self.istats.zero_()
-        steps = float(self.directions[0].settings.overclosure_steps) if self.directions else 1.0
+    def _record(self) -> None:
+        """Pre-record the launches of one increment (their arguments never change), DESIGN §2.4."""
+        m, s, d = self.model, self.state, self.model.device
+
+        def cmd(kernel, dim, inputs, outputs=()):
+            return wp.launch(kernel, dim=dim, inputs=inputs, outputs=list(outputs), device=d, record_cmd=True)
+
+        self._reset = cmd(kc.reset_contact_stats, 8, [self.stats, self.istats])
+        self._reset_residual = cmd(kc.reset_contact_residual, 1, [self.stats])
+        u = s.u
+        self._predict_cmds, self._normal_cmds, self._friction_cmds, self._penalty_cmds = [], [], [], []
         for dr in self.directions:
-            common_out = [dr.c_face, dr.c_weight, dr.c_normal, dr.c_gap, dr.c_w, dr.c_lambda, dr.c_friction,
-                          self.stats, self.istats]
+            out = [dr.c_face, dr.c_weight, dr.c_normal, dr.c_gap, dr.c_w, dr.c_lambda, dr.c_friction, self.stats,
+                   self.istats]
             if dr.faces is None:
                 p, nrm = dr.plane
-                wp.launch(kc.predict_plane_contact, dim=dr.count,
-                          inputs=[dr.slaves, m.x0, m.mass, m.bc_mask, wp.vec3(*p), wp.vec3(*nrm),
-                                  dr.tolerance_length, float(dr.settings.overclosure_steps), self.state.clock, u,
-                                  dr.overclosure], outputs=common_out, device=d)
+                self._predict_cmds.append(cmd(
+                    kc.predict_plane_contact, dr.count,
+                    [dr.slaves, m.x0, m.mass, m.bc_mask, wp.vec3(*p), wp.vec3(*nrm), dr.tolerance_length,
+                     float(dr.settings.overclosure_steps), s.clock, u, dr.overclosure], out))
             else:
-                wp.launch(kc.predict_crack_contact, dim=dr.count,
-                          inputs=[dr.slaves, dr.faces, dr.face_is_quad, m.x0, m.mass, m.bc_mask, dr.tolerance_length,
-                                  float(dr.settings.overclosure_steps), self.state.clock, u, dr.candidates,
-                                  dr.candidate_count, dr.u_at_build, dr.overclosure],
-                          outputs=common_out, device=d)
-        del steps
-        return self.stats.numpy().copy(), self.istats.numpy().copy()
+                self._predict_cmds.append(cmd(
+                    kc.predict_crack_contact, dr.count,
+                    [dr.slaves, dr.faces, dr.face_is_quad, m.x0, m.mass, m.bc_mask, dr.tolerance_length,
+                     float(dr.settings.overclosure_steps), s.clock, u, dr.candidates, dr.candidate_count,
+                     dr.u_at_build, dr.centroids, dr.face_reach, dr.overclosure, dr.c_slot], out))
+            self._normal_cmds.append(cmd(
+                kc.correct_crack_contact_normal, dr.count,
+                [dr.slaves, m.x0, m.mass, m.bc_mask, dr.tolerance_length, dr.partition, s.clock, u, self.force_n,
+                 dr.c_face, dr.c_weight, dr.c_normal, dr.c_gap, dr.c_w], [dr.c_lambda, self.dforce, self.stats]))
+            if dr.settings.mu > 0:
+                self._friction_cmds.append(cmd(
+                    kc.correct_crack_contact_friction, dr.count,
+                    [dr.slaves, m.mass, m.bc_mask, float(dr.settings.mu), dr.partition, s.clock, s.v_half,
+                     self.force_n, self.force_t, dr.c_face, dr.c_weight, dr.c_normal, dr.c_w, dr.c_lambda],
+                    [dr.c_friction, self.dforce]))
+            for energy in (0, 1):
+                self._penalty_cmds.append(cmd(
+                    kc.eval_penalty_contact_force, dr.count,
+                    [dr.slaves, m.x0, float(dr.settings.penalty), dr.partition, energy, u, dr.c_face, dr.c_weight,
+                     dr.c_normal, dr.c_gap], [s.f_contact, dr.c_lambda, self.stats]))
+        self._sum_cmds = [cmd(kc.sum_contact_forces, dr.count, [dr.c_lambda, dr.c_friction], [self.stats])
+                          for dr in self.directions]
+        nodes = self.node_ids.size
+        self._accumulate_n = cmd(kc.accumulate_contact_force, nodes, [self.nodes, self.dforce], [self.force_n])
+        self._accumulate_t = cmd(kc.accumulate_contact_force, nodes, [self.nodes, self.dforce], [self.force_t])
+        self._apply_cmds = [cmd(kc.apply_contact_correction, nodes,
+                                [self.nodes, m.mass, m.bc_mask, s.clock, energy, s.f_ext_n, s.f_damp_n],
+                                [self.force_n, self.force_t, s.a, s.v_half, s.u, s.w_ext, s.w_damp, s.w_contact,
+                                 s.w_friction, s.energy]) for energy in (0, 1)]
+        self._friction_passes = max([dr.settings.friction_iterations for dr in self.directions] + [0])
+        self._tolerance = min(dr.settings.tolerance for dr in self.directions)
+        self._max_iterations = max(dr.settings.max_iterations for dr in self.directions)
+        self._skin = min(dr.skin for dr in self.directions)
 
-    def pair(self, u):
-        """Search (rebuilding candidates when stale) and project every slave in configuration u."""
+    def _predict(self):
+        self._reset.launch()
+        for c in self._predict_cmds:
+            c.launch()
+        return self.stats.numpy(), self.istats.numpy()
+
+    def pair(self):
+        """Search (rebuilding candidates when stale) and project every slave in the state's configuration."""
         if self._stale:
-            self.rebuild(u)
-        stats, istats = self._predict(u)
-        skin = min(dr.skin for dr in self.directions)
-        if stats[kc.STAT_STALE] > 0.5 * skin:
-            self.rebuild(u)
-            stats, istats = self._predict(u)
+            self.rebuild(self.state.u)
+        stats, istats = self._predict()
+        if stats[kc.STAT_STALE] > 0.5 * self._skin:
+            self.rebuild(self.state.u)
+            stats, istats = self._predict()
         return stats, istats
 
     # --- kinematic correction ------------------------------------------------------------------------------
     def correct(self, energy: bool) -> None:
         """DESIGN §1.8 steps 2–5 on the predicted state (u*, v*, a*)."""
-        s, m, d = self.state, self.model, self.model.device
-        stats, istats = self.pair(s.u)
-        self.last = {"active": int(istats[kc.ISTAT_ACTIVE]), "paired": int(istats[kc.ISTAT_PAIRED]),
+        stats, istats = self.pair()
+        active = int(istats[kc.ISTAT_ACTIVE])
+        self.last = {"active": active, "paired": int(istats[kc.ISTAT_PAIRED]),
                      "penetration_predicted": float(stats[kc.STAT_MAX_PENETRATION])}
         self.iterations = 0
         self.max_residual = 0.0
-        if istats[kc.ISTAT_ACTIVE] == 0:
+        if active == 0:
             self.last.update(iterations=0, residual_m=0.0)
             if energy:  # the work done by contact so far still belongs in the balance
-                self._apply(energy)
+                self._apply_cmds[1].launch()
             return
-        tol = min(dr.settings.tolerance for dr in self.directions)
-        cap = max(dr.settings.max_iterations for dr in self.directions)
         converged = False
         residual = rel = 0.0
-        for it in range(cap + 1):
-            self.stats.zero_()
-            for dr in self.directions:
-                wp.launch(kc.correct_crack_contact_normal, dim=dr.count,
-                          inputs=[dr.slaves, m.x0, m.mass, m.bc_mask, dr.tolerance_length, dr.partition, s.clock,
-                                  s.u, self.force_n, dr.c_face, dr.c_weight, dr.c_normal, dr.c_gap, dr.c_w],
-                          outputs=[dr.c_lambda, self.dforce, self.stats], device=d)
-            wp.launch(kc.accumulate_contact_force, dim=self.node_ids.size, inputs=[self.nodes, self.dforce],
-                      outputs=[self.force_n], device=d)
+        for it in range(self._max_iterations + 1):
+            self._reset_residual.launch()
+            for c in self._normal_cmds:
+                c.launch()
+            self._accumulate_n.launch()
             st = self.stats.numpy()
             rel, residual = float(st[kc.STAT_MAX_GAP]), float(st[kc.STAT_RESIDUAL])
-            if it > 0 and rel <= tol:
+            if it > 0 and rel <= self._tolerance:
                 converged = True
                 break
             self.iterations = it + 1
         if not converged:
             self.nonconverged += 1
             log.warning("kinematic contact did not converge in %d iterations: residual %.3g of the element size",
-                        cap, rel)
+                        self._max_iterations, rel)
         self.max_residual = residual
         self.max_residual_relative = rel
-        if self.friction:
-            for _ in range(max(dr.settings.friction_iterations for dr in self.directions)):
-                for dr in self.directions:
-                    if dr.settings.mu <= 0:
-                        continue
-                    wp.launch(kc.correct_crack_contact_friction, dim=dr.count,
-                              inputs=[dr.slaves, m.mass, m.bc_mask, float(dr.settings.mu), dr.partition, s.clock,
-                                      s.v_half, self.force_n, self.force_t, dr.c_face, dr.c_weight, dr.c_normal,
-                                      dr.c_w, dr.c_lambda],
-                              outputs=[dr.c_friction, self.dforce], device=d)
-                wp.launch(kc.accumulate_contact_force, dim=self.node_ids.size, inputs=[self.nodes, self.dforce],
-                          outputs=[self.force_t], device=d)
-        self._apply(energy)
+        for _ in range(self._friction_passes if self._friction_cmds else 0):
+            for c in self._friction_cmds:
+                c.launch()
+            self._accumulate_t.launch()
+        self._apply_cmds[int(energy)].launch()
         self.last.update(iterations=self.iterations, residual_m=residual, residual_relative=rel)
-
-    def _apply(self, energy: bool) -> None:
-        """Corrector (DESIGN §1.8 step 5) on the contact nodes, with their energy terms."""
-        s, m = self.state, self.model
-        wp.launch(kc.apply_contact_correction, dim=self.node_ids.size,
-                  inputs=[self.nodes, m.mass, m.bc_mask, s.clock, int(energy), s.f_ext_n, s.f_damp_n],
-                  outputs=[self.force_n, self.force_t, s.a, s.v_half, s.u, s.w_ext, s.w_damp, s.w_contact,
-                           s.w_friction, s.energy], device=m.device)
 
     # --- penalty -------------------------------------------------------------------------------------------
     def penalty_force(self, energy: bool) -> None:
         """DESIGN §1.10: f_N = k_p δ from u_n into state.f_contact (before the update)."""
-        s, m, d = self.state, self.model, self.model.device
-        stats, istats = self.pair(s.u)
+        stats, istats = self.pair()
         self.last = {"active": int(istats[kc.ISTAT_ACTIVE]), "paired": int(istats[kc.ISTAT_PAIRED]),
                      "penetration_predicted": float(stats[kc.STAT_MAX_PENETRATION]), "iterations": 0,
                      "residual_m": float(stats[kc.STAT_MAX_PENETRATION])}
         self.max_residual = float(stats[kc.STAT_MAX_PENETRATION])
-        for dr in self.directions:
-            wp.launch(kc.eval_penalty_contact_force, dim=dr.count,
-                      inputs=[dr.slaves, m.x0, float(dr.settings.penalty), dr.partition, int(energy), s.u, dr.c_face,
-                              dr.c_weight, dr.c_normal, dr.c_gap],
-                      outputs=[s.f_contact, dr.c_lambda, self.stats], device=d)
+        for k in range(len(self.directions)):
+            self._penalty_cmds[2 * k + int(energy)].launch()
 
     def resultants(self) -> tuple[float, float]:
         """(Σ normal force, Σ friction force magnitude) [N] over all constraints, as applied in the last step."""
-        self.stats.zero_()
-        for dr in self.directions:
-            wp.launch(kc.sum_contact_forces, dim=dr.count, inputs=[dr.c_lambda, dr.c_friction],
-                      outputs=[self.stats], device=self.model.device)
+        self._reset.launch()
+        for c in self._sum_cmds:
+            c.launch()
         st = self.stats.numpy()
         return float(st[kc.STAT_NORMAL_FORCE]), float(st[kc.STAT_FRICTION_FORCE])
 

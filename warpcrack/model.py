@@ -523,7 +523,9 @@ class ModelBuilder:
             entries_force.append(np.asarray(F, dtype=float))
             entries_amp.append(np.full(ids.size, k, dtype=np.int32))
             loads.append((ids, np.asarray(F, dtype=float), k))
-        if not mask.any():
+        from .contact import RigidPlaneDefinition
+
+        if not mask.any() and not any(isinstance(c, RigidPlaneDefinition) for c in self.contacts):
             net = sum((F.sum(axis=0) for _, F, _ in loads), np.zeros(3))
             if np.linalg.norm(net) > 0 or np.linalg.norm(self.gravity) > 0:
                 warnings.warn("the model has loads but no constrained dof: it will translate (drift) as a rigid "

@@ -135,6 +135,8 @@ class HistoryRecorder:
         self._buffer = wp.zeros((chunk_rows, max(self.node_ids.size, 1), 9), dtype=wp.float32, device=model.device)
         self._times: list[float] = []
         self._row = 0
+        self._cmd = None
+        self._cmd_state = None
         self._last_flush = time.perf_counter()
         self.times: list[float] = []
         self.data: dict[str, list[np.ndarray]] = {s: [] for s in self.sets}
@@ -158,9 +160,13 @@ class HistoryRecorder:
         """Gather (u_n, v_n, a_n) of the history nodes after the update of step n."""
         if self.node_ids.size == 0:
             return
-        wp.launch(gather_nodal_history, dim=self.node_ids.size,
-                  inputs=[self._nodes, state.clock, state.u, state.v_half, state.a, self._row],
-                  outputs=[self._buffer], device=self.model.device)
+        if self._cmd is None or self._cmd_state is not state:
+            self._cmd = wp.launch(gather_nodal_history, dim=self.node_ids.size,
+                                  inputs=[self._nodes, state.clock, state.u, state.v_half, state.a, 0],
+                                  outputs=[self._buffer], device=self.model.device, record_cmd=True)
+            self._cmd_state = state
+        self._cmd.set_param_by_name("row", self._row)
+        self._cmd.launch()
         self._times.append(time_s)
         self._row += 1
         if self._row == self.chunk_rows or time.perf_counter() - self._last_flush > self.flush_seconds:

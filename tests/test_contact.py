@@ -1,0 +1,262 @@
+"""VERIFICATION rungs 10–17: kinematic contact, friction, penalty, search."""
+
+import os
+import sys
+import types
+
+import numpy as np
+import pytest
+import warp as wp
+
+import warpcrack as wc
+from warpcrack import elements as el
+from warpcrack.kernels import contact as kc
+from warpcrack.mesh import Layer, box_mesh
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "examples"))
+
+STEEL = wc.Isotropic(210e9, 0.3, 7850.0, name="steel")
+H = 0.01
+GAP_TOL = 1e-6  # DESIGN §1.8: residual penetration below 1e-6 of the element size
+FORCE_RTOL = 1e-5  # float32 contact forces against closed-form values
+
+
+def cube(origin, size=H):
+    return el.hex8_reference_nodes() * 0.5 * size + 0.5 * size + np.asarray(origin, dtype=float)
+
+
+def momentum(sim):
+    return (sim.model.mass_host[:, None] * sim.state.v_half.numpy()).sum(axis=0)
+
+
+def test_rung10_rigid_facet_one_step():
+    """One step against a fixed rigid plane: f = m δ/Δt², residual gap 0, normal velocity 0."""
+    b = wc.ModelBuilder()
+    b.add_nodes(cube((0, 0, 0)))
+    b.add_elements("hex8r", np.arange(8)[None], STEEL)
+    b.add_node_set("bottom", [0, 1, 2, 3])
+    b.set_initial_velocity((0.0, 0.0, -2.0))
+    b.add_rigid_plane("bottom", point=(0, 0, 0), normal=(0, 0, 1))
+    model = b.finalize("cpu")
+    sim = wc.Simulation(model)
+    sim.run(steps=1)
+    dt = sim.dt
+    delta = 2.0 * dt  # predicted penetration of each bottom node
+    m_s = model.mass_host[0]
+    fn, _ = sim.solver.contact.resultants()
+    assert fn == pytest.approx(4 * m_s * delta / dt**2, rel=FORCE_RTOL)
+    u, v = sim.state.u.numpy(), sim.state.v_half.numpy()
+    assert np.abs(u[:4, 2]).max() < GAP_TOL * H
+    assert np.abs(v[:4, 2]).max() < 1e-6 * 2.0
+    assert np.allclose(u[4:, 2], -delta, rtol=1e-6)  # the top nodes are not touched by the correction
+
+
+def two_stacked_cubes(weighting, v=1.0):
+    """Two cubes stacked along z, split at z = H into a crack; bottom moving up, top moving down."""
+    mesh = box_mesh(H, H, [Layer(H, 1, "lower", STEEL), Layer(H, 1, "upper", STEEL)], 1, 1)
+    mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=H), allow_separation=True)
+    b = mesh.to_builder(element="hex8r")
+    b.set_initial_velocity((0, 0, v), nodes="lower" if "lower" in mesh.node_sets else None)
+    return mesh, crack, b
+
+
+def test_rung11_node_against_node_reduced_mass():
+    """Slave node on one master node: f = m_s m_m δ/((m_s + m_m) Δt²); total momentum unchanged."""
+    mesh = box_mesh(H, H, [Layer(H, 1, "lower", STEEL), Layer(H, 1, "upper", STEEL)], 1, 1)
+    mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=H), allow_separation=True)
+    b = mesh.to_builder(element="hex8r", materials={"lower": STEEL,
+                                                    "upper": wc.Isotropic(210e9, 0.3, 3 * 7850.0, name="heavy")})
+    lower = np.unique(mesh.cells[mesh.cell_layer == 0])
+    upper = np.unique(mesh.cells[mesh.cell_layer == 1])
+    b.add_node_set("lower_body", lower)
+    b.add_node_set("upper_body", upper)
+    b.set_initial_velocity((0, 0, 1.5), nodes="lower_body")
+    b.set_initial_velocity((0, 0, -0.5), nodes="upper_body")
+    b.add_crack_contact(crack, weighting="master_slave")
+    model = b.finalize("cpu")
+    sim = wc.Simulation(model)
+    p0 = momentum(sim)
+    sim.run(steps=1)
+    dt = sim.dt
+    m_s = model.mass_host[crack.minus_nodes[0]]
+    m_m = model.mass_host[crack.plus_nodes[0]]
+    delta = 2.0 * dt  # relative approach 2 m/s over one step
+    fn, _ = sim.solver.contact.resultants()
+    assert fn == pytest.approx(4 * m_s * m_m * delta / ((m_s + m_m) * dt**2), rel=FORCE_RTOL)
+    np.testing.assert_allclose(momentum(sim), p0, atol=1e-6 * np.abs(model.mass_host).sum() * 1.5)
+    u = sim.state.u.numpy()
+    gap = u[crack.plus_nodes, 2] - u[crack.minus_nodes, 2]
+    assert np.abs(gap).max() < GAP_TOL * H
+
+
+def test_rung12_off_centre_slave_iterates_to_tolerance():
+    """A small block whose bottom nodes touch a big facet off-centre: the iterated correction brings every
+    residual penetration below tolerance and conserves momentum to round-off."""
+    big = cube((0, 0, 0), 2 * H)
+    small = cube((0.3 * H, 0.45 * H, 2 * H), 0.8 * H)
+    b = wc.ModelBuilder()
+    b.add_nodes(np.vstack([big, small]))
+    b.add_elements("hex8i", np.arange(8)[None], STEEL, name="base")
+    b.add_elements("hex8i", np.arange(8, 16)[None], STEEL, name="block")
+    b.add_node_set("block", np.arange(8, 16))
+    b.set_initial_velocity((0.0, 0.0, -3.0), nodes="block")
+    faces = types.SimpleNamespace(name="touch", plus_faces=np.array([[4, 5, 6, 7]]),
+                                  minus_faces=np.array([[8, 11, 10, 9]]), plus_nodes=np.arange(4, 8),
+                                  minus_nodes=np.arange(8, 12), front_nodes=np.zeros(0, dtype=int))
+    b.add_crack_contact(faces, weighting="master_slave")
+    model = b.finalize("cpu")
+    sim = wc.Simulation(model)
+    p0 = momentum(sim)
+    sim.run(steps=1)
+    contact = sim.solver.contact
+    assert contact.last["active"] == 4
+    assert contact.iterations >= 2  # four slaves share the four master nodes: one pass is not enough
+    assert contact.max_residual_relative <= GAP_TOL
+    assert contact.nonconverged == 0
+    p1 = momentum(sim)
+    assert np.abs(p1 - p0).max() < 1e-6 * abs(p0[2])
+    # residual penetration measured directly: slave bottom nodes are on the (moved) master face plane
+    u = sim.state.u.numpy()
+    x = model.coords + u
+    top = x[4:8]
+    normal = np.cross(top[1] - top[0], top[3] - top[0])
+    normal /= np.linalg.norm(normal)
+    depth = (top[0] - x[8:12]) @ normal
+    assert depth.max() < 1e-5 * H
+
+
+def test_rung13_two_bars():
+    """σ = ρ c v/2, T = 2L/c, velocities exchanged up to a small inelastic loss."""
+    import two_bars
+
+    r = two_bars.run(nx=25)
+    assert r["interface_stress_pa"] == pytest.approx(r["analytic_interface_stress_pa"], rel=0.01)
+    assert r["contact_duration_s"] == pytest.approx(r["analytic_duration_s"], rel=0.02)
+    assert r["final_velocity_left_mps"] == pytest.approx(-r["initial_velocity_left_mps"], rel=0.05)
+    assert r["final_velocity_right_mps"] == pytest.approx(r["initial_velocity_left_mps"], rel=0.05)
+    assert 0 < r["contact_dissipated_fraction"] < 0.05
+    assert r["energy_balance_error"] < 1e-4
+    assert r["max_penetration_m"] < GAP_TOL * 0.004
+
+
+def test_rung14_bar_on_rigid_wall():
+    """Onset 20 µs and duration 68.95 µs within 2 %, contact stress ρ c_p v₀ = 4.64 GPa."""
+    import bar_impact
+
+    r, _ = bar_impact.run(nx=50)
+    assert r["analytic_onset_s"] == pytest.approx(20e-6, rel=1e-9)
+    assert r["analytic_duration_s"] == pytest.approx(68.95e-6, rel=1e-3)
+    assert r["contact_onset_s"] == pytest.approx(r["analytic_onset_s"], rel=0.02)
+    assert r["contact_duration_s"] == pytest.approx(r["analytic_duration_s"], rel=0.02)
+    assert r["plateau_contact_stress_pa"] == pytest.approx(4.64e9, rel=0.01)
+    assert r["max_penetration_m"] < GAP_TOL * 0.004
+
+
+def test_rung15_sliding_block_stops_at_coulomb_distance():
+    """d = v₀²/(2μg), t = v₀/(μg) within 2 %; the friction dissipation takes the kinetic energy."""
+    import sliding_block
+
+    r = sliding_block.run(mu=0.3, v0=0.5)
+    assert r["stop_distance_m"] == pytest.approx(r["analytic_stop_distance_m"], rel=0.02)
+    assert r["stop_time_s"] == pytest.approx(r["analytic_stop_time_s"], rel=0.02)
+    assert r["friction_dissipated_J"] == pytest.approx(r["initial_kinetic_J"], rel=0.02)
+    assert r["energy_balance_error"] < 1e-3
+
+
+def test_rung15_subcritical_push_does_not_slide():
+    """A tangential push P = ½ μ m g: the contact nodes stick exactly (the block only shears)."""
+    import sliding_block
+
+    r = sliding_block.run(mu=0.3, push_ratio=0.5)
+    assert r["top_displacement_m"] > 1e-8
+    assert r["bottom_slip_m"] < 1e-12
+
+
+def test_rung16_kinematic_keeps_dt_penalty_lowers_it():
+    """Kinematic contact leaves the stable Δt alone; a penalty stiff enough to keep penetration comparable needs
+    a smaller Δt and blows up at the kinematic one."""
+    import bar_impact
+
+    kin = bar_impact.build_model(nx=25)
+    free = bar_impact.build_model(nx=25, method="kinematic")
+    assert kin.stable_dt == free.stable_dt_elements
+    r_kin, _ = bar_impact.run(nx=25)
+    k_p = 1e3 * STEEL.E * 0.02  # 1000 × the axial stiffness scale E A / L_e of an end element
+    pen = bar_impact.build_model(nx=25, method="penalty", penalty=k_p)
+    assert pen.stable_dt < 0.5 * kin.stable_dt
+    r_pen, _ = bar_impact.run(nx=25, method="penalty", penalty=k_p)
+    assert r_pen["dt_s"] < 0.5 * r_kin["dt_s"]
+    assert np.isfinite(r_pen["peak_contact_stress_pa"]) and r_pen["peak_contact_stress_pa"] > 1e9
+    with pytest.raises(wc.DivergenceError):
+        bar_impact.run(nx=25, method="penalty", penalty=k_p, dt=r_kin["dt_s"], force_dt=True)
+
+
+@pytest.mark.parametrize("shape", ["hexahedron", "tetra"])
+def test_rung17_hash_grid_equals_brute_force(shape):
+    """The hash-grid candidate search returns exactly the brute-force pairs on randomly perturbed crack faces
+    in negative coordinates."""
+    layers = [Layer(0.004, 2, "lower", STEEL), Layer(0.004, 2, "upper", STEEL)]
+    mesh = box_mesh(0.04, 0.02, layers, 10, 5, element_shape=shape, origin=(-0.05, -0.03, -0.02))
+    region = wc.PlaneRegion.box(axis="z", value=-0.016, x=(-0.045, -0.015), y=(-0.03, -0.01))
+    mesh, crack = wc.split_crack(mesh, region)
+    b = mesh.to_builder(element="tet4" if shape == "tetra" else "hex8r")
+    b.add_crack_contact(crack)
+    model = b.finalize("cpu")
+    state = wc.State(model)
+    rng = np.random.default_rng(7)
+    u = np.zeros((model.node_count, 3))
+    crack_nodes = np.concatenate([crack.plus_nodes, crack.minus_nodes])
+    u[crack_nodes] = rng.uniform(-4e-4, 4e-4, (crack_nodes.size, 3))
+    state.u.assign(u.astype(np.float32))
+    from warpcrack.contact import ContactSystem
+
+    system = ContactSystem(model, state)
+    system.rebuild(state.u)
+    for dr in system.directions:
+        cand = wp.full((dr.count, int(kc.CANDIDATES_MAX)), -1, dtype=wp.int32)
+        count = wp.zeros(dr.count, dtype=wp.int32)
+        istats = wp.zeros(kc.ISTAT_SLOTS, dtype=wp.int32)
+        wp.launch(kc.find_contact_candidates_brute_force, dim=dr.count,
+                  inputs=[dr.slaves, dr.faces, model.x0, dr.radius, state.u, dr.centroids, dr.faces.shape[0]],
+                  outputs=[cand, count, istats])
+        got_count = dr.candidate_count.numpy()
+        np.testing.assert_array_equal(got_count, count.numpy())
+        assert got_count.max() > 1
+        got = dr.candidates.numpy()
+        ref = cand.numpy()
+        for s in range(dr.count):
+            assert got[s, :got_count[s]].tolist() == ref[s, :got_count[s]].tolist()
+        assert istats.numpy()[kc.ISTAT_OVERFLOW] == 0
+
+
+def test_pair_buffer_overflow_is_an_error():
+    """More candidates than the buffer holds stops with a clear error instead of dropping pairs."""
+    layers = [Layer(0.004, 1, "lower", STEEL), Layer(0.004, 1, "upper", STEEL)]
+    mesh = box_mesh(0.04, 0.02, layers, 10, 5)
+    mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=0.004, x=(0.0, 0.03)))
+    b = mesh.to_builder(element="hex8r")
+    b.add_crack_contact(crack, skin=0.03)
+    model = b.finalize("cpu")
+    with pytest.raises(wc.ContactError, match="more than 16 candidate"):
+        wc.Simulation(model).run(steps=1)
+
+
+def test_delamination_breathing_energy_and_no_penetration():
+    """A cantilever with a delamination, struck at the tip: faces never interpenetrate beyond tolerance and the
+    energy balance (contact dissipation included) holds; μ > 0 exercises the friction pass."""
+    layers = [Layer(0.002, 2, "bottom", STEEL), Layer(0.002, 1, "top", STEEL)]
+    mesh = box_mesh(0.1, 0.01, layers, 40, 2)
+    mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=0.002, x=(0.03, 0.07)))
+    b = mesh.to_builder(element="hex8i")
+    b.fix("clamp")
+    b.add_nodal_load("tip", total_force=(0, 0, -200.0), amplitude=wc.HalfSine(2e-5))
+    b.add_crack_contact(crack, mu=0.3)
+    model = b.finalize("cpu")
+    sim = wc.Simulation(model, history_sets=["tip"], energy_interval=1e-5)
+    result = sim.run(t_end=1.5e-3)
+    assert result.contact["active"].max() > 0
+    assert result.max_penetration < GAP_TOL * 0.0025
+    assert result.energy_balance_error < 2e-3
+    assert result.contact_stats["nonconverged"] == 0
+    assert result.energy["contact_dissipated_J"][-1] >= 0.0
