@@ -77,9 +77,14 @@ def beam_cells(elements: int, kind: str) -> tuple[int, int, int]:
     return nx, ny, nz
 
 
-def build_model(kind: str, length: float, width: float, height: float, cells, device, seed: int = 0):
+def build_model(kind: str, length: float, width: float, height: float, cells, device, seed: int = 0,
+                jitter: float = 0.0):
     """Steel box clamped at x = 0 with a half-sine tip load (as in examples/cantilever.py) and a small random
     initial velocity on every node, finalized on ``device``.
+
+    ``jitter`` > 0 moves every node by a uniform random offset of up to that fraction of the cell edge per axis,
+    so that no two elements share a shape: warpcrack stores element data once per distinct shape, and on the
+    regular boxes all elements share one (hexahedra) or six (tetrahedra) shapes, whose data stay in cache.
 
     The random velocity (1 mm/s rms) sets every node moving from the first step. Without it a wave enters a quiet
     mesh and its front trails float32 subnormals (|x| < 1.2e-38), which x86 handles in microcode: a tet4 beam of
@@ -89,6 +94,10 @@ def build_model(kind: str, length: float, width: float, height: float, cells, de
     nx, ny, nz = cells
     shape = "tetra" if kind == "tet4" else "hexahedron"
     mesh = box_mesh(length, width, [Layer(height, nz, "beam", STEEL)], nx, ny, element_shape=shape)
+    if jitter > 0.0:
+        edge = np.array([length / nx, width / ny, height / nz])
+        offsets = np.random.default_rng(seed + 1).uniform(-1.0, 1.0, mesh.points.shape)
+        mesh.points = mesh.points + jitter * edge * offsets
     builder = mesh.to_builder(element=kind)
     builder.fix("clamp")
     builder.add_nodal_load("tip", total_force=(0.0, 0.0, -100.0), amplitude=wc.HalfSine(1e-4))
@@ -118,13 +127,14 @@ def configurations(kinds, sizes, large: bool, quick: bool) -> list[dict]:
     return out
 
 
-def estimated_peak_bytes(kind: str, cells) -> float:
+def estimated_peak_bytes(kind: str, cells, jitter: float = 0.0) -> float:
     """Rough peak memory of one configuration [B], from measured peaks of 1e4–1e5 element runs.
 
     Building the model (gmsh, the mesh arrays, finalize's per-element copies and shape deduplication) peaks at
     about 3 kB per element and keeps about 1 kB; the baseline's chunked assembly holds the nonzeros of K_ff about
     twice over while it converts them to CSR (≈ 24 B per nonzero, 81 per row for hexahedra, ~45 for tetrahedra),
     plus one chunk's COO entries. Measured: 0.92 GB for 1e5 hex8r (estimate 1.0), 7.4 GB for 1e6 (estimate 7.3).
+    A jittered mesh adds one stored element matrix per element (float64 on the host, float32 on the device).
     """
     nx, ny, nz = cells
     tet = kind == "tet4"
@@ -132,8 +142,9 @@ def estimated_peak_bytes(kind: str, cells) -> float:
     elements = nx * ny * nz * (6 if tet else 1)
     nodes = (nx + 1) * (ny + 1) * (nz + 1)
     nonzeros = 3 * nodes * (45 if tet else 81)
-    build = elements * 3000.0
-    baseline = elements * 1000.0 + nonzeros * 24.0 + min(elements, ASSEMBLY_CHUNK) * (3 * k) ** 2 * 60.0
+    per_shape = elements * (3 * k) ** 2 * 24.0 if jitter > 0.0 else 0.0
+    build = elements * 3000.0 + per_shape
+    baseline = elements * 1000.0 + per_shape + nonzeros * 24.0 + min(elements, ASSEMBLY_CHUNK) * (3 * k) ** 2 * 60.0
     return max(build, baseline)
 
 
@@ -280,7 +291,8 @@ def calibrated_best(run, target_s: float, cap_s: float) -> tuple[int, float]:
         steps *= 2
         elapsed = run(steps)
     per_step = max(elapsed / steps, 1e-9)
-    steps = max(1, min(math.ceil(target_s / per_step), math.floor(cap_s / per_step)))
+    # 10 % over the target, so that the timings do not fall short of it when the calibration ran slow
+    steps = max(1, min(math.ceil(1.1 * target_s / per_step), math.floor(cap_s / per_step)))
     return steps, min(run(steps) for _ in range(REPEATS))
 
 
@@ -304,10 +316,10 @@ def available_memory() -> float:
     return math.inf
 
 
-def measure(config: dict, device, target_s: float, baseline: bool = True) -> dict | None:
+def measure(config: dict, device, target_s: float, jitter: float = 0.0, baseline: bool = True) -> dict | None:
     """Time one configuration (warpcrack, then the baseline); None when it would not fit in memory."""
     kind, cells = config["kind"], config["cells"]
-    peak = estimated_peak_bytes(kind, cells)
+    peak = estimated_peak_bytes(kind, cells, jitter)
     limit = min(MEMORY_BUDGET, 0.8 * available_memory())
     mesh_name = "x".join(map(str, cells))
     if peak > limit:
@@ -315,7 +327,7 @@ def measure(config: dict, device, target_s: float, baseline: bool = True) -> dic
               f"(the {MEMORY_BUDGET / 1e9:.0f} GB budget or 80 % of the memory available)", flush=True)
         return None
     t_build = time.perf_counter()
-    model = build_model(kind, config["length"], config["width"], config["height"], cells, device)
+    model = build_model(kind, config["length"], config["width"], config["height"], cells, device, jitter=jitter)
     sim = wc.Simulation(model, check_interval=10**9, progress=False)
     t_build = time.perf_counter() - t_build
     cap = MAX_CONFIG_S / (2 * REPEATS)
@@ -333,6 +345,8 @@ def measure(config: dict, device, target_s: float, baseline: bool = True) -> dic
         "label": config["label"],
         "mesh": mesh_name,
         "nodes": int(model.node_count),
+        "element_shapes": int(sum(b.shape_K.shape[0] for b in model.blocks)),
+        "jitter": jitter,
         "step_s": seconds / steps,
         "dt_s": sim.dt,
         "build_s": t_build,
@@ -403,17 +417,21 @@ def _fmt(x, spec):
 
 
 def print_table(records) -> None:
-    head = (f"{'element':7s} {'mesh':>12s} {'elements':>9s} {'nodes':>9s} {'steps':>7s} {'seconds':>8s} "
-            f"{'step µs':>9s} {'elem-upd/s':>10s} {'base µs':>9s} {'base e-u/s':>10s} {'ratio':>6s}  device")
+    head = (f"{'element':7s} {'mesh':>12s} {'elements':>9s} {'nodes':>9s} {'shapes':>7s} {'steps':>7s} "
+            f"{'seconds':>8s} {'step µs':>9s} {'elem-upd/s':>10s} {'base µs':>9s} {'base e-u/s':>10s} {'ratio':>6s}"
+            "  device")
     print(head)
     print("-" * len(head))
     for r in records:
         base_us = r.get("baseline_step_s")
-        print(f"{r['element']:7s} {r['mesh']:>12s} {r['elements']:9d} {r['nodes']:9d} {r['steps']:7d} "
-              f"{r['seconds']:8.3f} {r['step_s'] * 1e6:9.1f} {r['element_updates_per_s']:10.3g} "
+        print(f"{r['element']:7s} {r['mesh']:>12s} {r['elements']:9d} {r['nodes']:9d} {r['element_shapes']:7d} "
+              f"{r['steps']:7d} {r['seconds']:8.3f} {r['step_s'] * 1e6:9.1f} {r['element_updates_per_s']:10.3g} "
               f"{_fmt(None if base_us is None else base_us * 1e6, '9.1f'):>9s} "
               f"{_fmt(r['baseline_element_updates_per_s'], '10.3g'):>10s} {_fmt(r['ratio_to_baseline'], '6.2f'):>6s}"
               f"  {r['device']}")
+    print("shapes: distinct element shapes, whose element data warpcrack stores once (see --jitter); step µs: wall "
+          "time of one step; base: the scipy.sparse baseline on the same mesh; ratio: warpcrack / baseline "
+          "element-updates per second")
 
 
 def main(argv=None):
@@ -425,8 +443,14 @@ def main(argv=None):
     p.add_argument("--quick", action="store_true", help="~1e3 elements and the cantilever, 0.2 s timings (tests)")
     p.add_argument("--large", action="store_true", help="also ~3e5 and ~1e6 hex8r elements (memory permitting)")
     p.add_argument("--target", type=float, default=None, help="seconds per timing (default 1.5, quick 0.2)")
+    p.add_argument("--jitter", type=float, default=0.0,
+                   help="move nodes by up to this fraction of the cell edge, so every element has its own shape "
+                        "(default 0: regular boxes, one shared shape)")
     p.add_argument("--json", default=None, help="write the records and the machine description to this file")
     args = p.parse_args(argv)
+    if not 0.0 <= args.jitter < 0.5:
+        p.error(f"--jitter {args.jitter}: give a fraction of the cell edge in [0, 0.5), which keeps every element "
+                "the right way out.")
     sizes = args.sizes or ([1_000] if args.quick else list(SIZES))
     target = args.target or (0.2 if args.quick else 1.5)
     if hasattr(wp, "LOG_WARNING"):
@@ -447,7 +471,7 @@ def main(argv=None):
         records = []
         for config in configurations(args.elements, sizes, args.large, args.quick):
             print(f"  {config['kind']} {config['label']} {'x'.join(map(str, config['cells']))} ...", flush=True)
-            rec = measure(config, args.device, target)
+            rec = measure(config, args.device, target, jitter=args.jitter)
             if rec is not None:
                 rec["step_overhead_s"] = overhead[rec["element"]]
                 records.append(rec)
@@ -467,7 +491,8 @@ def main(argv=None):
             json.dump({"records": records, "machine": machine,
                        "overhead_s": {k: v for k, v in overhead.items()},
                        "settings": {"target_s": target, "repeats": REPEATS, "kept": "best",
-                                    "warmup_steps": WARMUP_STEPS, "quick": args.quick, "large": args.large}},
+                                    "warmup_steps": WARMUP_STEPS, "quick": args.quick, "large": args.large,
+                                    "jitter": args.jitter}},
                       fh, indent=2)
         print(f"\nwrote {args.json}")
     return records

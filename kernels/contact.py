@@ -399,6 +399,8 @@ def correct_crack_contact_normal(
     bc_mask: wp.array(dtype=wp.int32),
     tolerance_length: wp.array(dtype=wp.float32),
     partition: wp.float32,
+    c_partner: wp.array(dtype=wp.int32),
+    mirror_lambda: wp.array(dtype=wp.float32),
     clock: wp.array(dtype=wp.float64),
     # Data in:
     u_pred: wp.array(dtype=wp.vec3),
@@ -414,7 +416,7 @@ def correct_crack_contact_normal(
     dforce: wp.array(dtype=wp.vec3),
     stats: wp.array(dtype=wp.float32),
 ):
-    """DESIGN §1.8 step 3, one projected-Jacobi pass: λ ← max(0, λ + partition · δ/(τ w)) from the current
+    """DESIGN §1.8 step 3, one projected-Jacobi pass: λ ← max(0, λ + p δ/(τ w)) (p the partition) from the current
     corrected configuration; the change is applied to the slave (+n) and the master nodes (−N_k n)."""
     s = wp.tid()
     face = c_face[s]
@@ -439,7 +441,8 @@ def correct_crack_contact_normal(
         residual = wp.abs(delta)
     wp.atomic_max(stats, STAT_MAX_GAP, residual / tolerance_length[s])
     wp.atomic_max(stats, STAT_RESIDUAL, wp.max(delta, 0.0))
-    lam = wp.max(lam_old + partition * delta / (tau * c_w[s]), 0.0)
+    share = constraint_partition(s, partition, c_partner, mirror_lambda)
+    lam = wp.max(lam_old + share * delta / (tau * c_w[s]), 0.0)
     dlam = lam - lam_old
     if dlam == 0.0:
         return
@@ -459,6 +462,8 @@ def correct_crack_contact_friction(
     bc_mask: wp.array(dtype=wp.int32),
     mu: wp.float32,
     partition: wp.float32,
+    c_partner: wp.array(dtype=wp.int32),
+    mirror_lambda: wp.array(dtype=wp.float32),
     clock: wp.array(dtype=wp.float64),
     # Data in:
     v_pred: wp.array(dtype=wp.vec3),
@@ -499,7 +504,8 @@ def correct_crack_contact_friction(
         e = v_t / speed
         w_t = constraint_inverse_mass(node, face, w, e, mass, bc_mask)
         if w_t > 0.0:
-            f_new = f_old - (partition * speed / (h * w_t)) * e
+            share = constraint_partition(s, partition, c_partner, mirror_lambda)
+            f_new = f_old - (share * speed / (h * w_t)) * e
     cap = mu * c_lambda[s]
     mag = wp.length(f_new)
     if mag > cap:
@@ -750,3 +756,46 @@ def reset_contact_residual(stats: wp.array(dtype=wp.float32)):
     """Zero the residual slots before a normal-correction pass."""
     stats[STAT_MAX_GAP] = 0.0
     stats[STAT_RESIDUAL] = 0.0
+
+
+@wp.kernel
+def find_mirror_constraints(
+    # Model:
+    slave_nodes: wp.array(dtype=wp.int32),
+    other_slave_index: wp.array(dtype=wp.int32),
+    # Data in:
+    c_face: wp.array(dtype=wp.vec4i),
+    c_weight: wp.array(dtype=wp.vec4),
+    other_face: wp.array(dtype=wp.vec4i),
+    # Out:
+    c_partner: wp.array(dtype=wp.int32),
+):
+    """Balanced weighting (DESIGN §1.8 step 3): the mirror of a constraint is the other face's constraint on its
+    closest master node, if that one is paired back onto a face holding this slave (−1: none)."""
+    s = wp.tid()
+    c_partner[s] = -1
+    face = c_face[s]
+    if face[0] < 0:
+        return
+    w = c_weight[s]
+    k_max = int(0)
+    for k in range(1, 4):
+        if face[k] >= 0 and w[k] > w[k_max]:
+            k_max = k
+    partner = other_slave_index[face[k_max]]
+    if partner < 0:
+        return
+    if face_has_node(other_face[partner], slave_nodes[s]):
+        c_partner[s] = partner
+
+
+@wp.func
+def constraint_partition(s: int, base: wp.float32, c_partner: wp.array(dtype=wp.int32),
+                         mirror_lambda: wp.array(dtype=wp.float32)) -> wp.float32:
+    """The share of the correction this constraint applies: ``base`` (½ balanced) while its mirror also pushes,
+    all of it otherwise — the average of the two faces' corrections then closes the gap either way."""
+    partner = c_partner[s]
+    if partner >= 0:
+        if mirror_lambda[partner] > 0.0:
+            return base
+    return wp.float32(1.0)

@@ -119,6 +119,8 @@ class _Direction:
         self.count = self.slave_ids.size
         self.slaves = wp.array(self.slave_ids.astype(np.int32), dtype=wp.int32, device=d)
         self.plane = plane
+        self.opening_points = None
+        self.opening_out = None
         self.tolerance_length = wp.array(np.asarray(slave_size, dtype=np.float32), dtype=wp.float32, device=d)
         n = self.count
         self.c_face = wp.full(n, wp.vec4i(-1, -1, -1, -1), dtype=wp.vec4i, device=d)
@@ -128,6 +130,11 @@ class _Direction:
         self.c_w = wp.zeros(n, dtype=wp.float32, device=d)
         self.c_lambda = wp.zeros(n, dtype=wp.float32, device=d)
         self.c_friction = wp.zeros(n, dtype=wp.vec3, device=d)
+        self.c_partner = wp.full(n, -1, dtype=wp.int32, device=d)
+        index = np.full(model.node_count, -1, dtype=np.int32)
+        index[self.slave_ids] = np.arange(n, dtype=np.int32)
+        self.slave_index = wp.array(index, dtype=wp.int32, device=d)
+        self.mirror = None  # the other direction of a balanced pair
         self.overclosure = wp.zeros(n, dtype=wp.float32, device=d)
         if faces is not None:
             f = np.asarray(faces, dtype=np.int64)
@@ -190,10 +197,10 @@ class ContactSystem:
                 size_minus = _node_size(model.coords, cr.minus_faces, minus)
                 size_plus = _node_size(model.coords, cr.plus_faces, plus)
                 if s.weighting == "balanced":
-                    self.directions.append(_Direction(f"{cr.name}:-", model, minus, s, 0.5, faces=cr.plus_faces,
-                                                      slave_size=size_minus))
-                    self.directions.append(_Direction(f"{cr.name}:+", model, plus, s, 0.5, faces=cr.minus_faces,
-                                                      slave_size=size_plus))
+                    a = _Direction(f"{cr.name}:-", model, minus, s, 0.5, faces=cr.plus_faces, slave_size=size_minus)
+                    b = _Direction(f"{cr.name}:+", model, plus, s, 0.5, faces=cr.minus_faces, slave_size=size_plus)
+                    a.mirror, b.mirror = b, a
+                    self.directions += [a, b]
                 else:
                     self.directions.append(_Direction(f"{cr.name}:-", model, minus, s, 1.0, faces=cr.plus_faces,
                                                       slave_size=size_minus))
@@ -258,6 +265,7 @@ class ContactSystem:
         self._reset_residual = cmd(kc.reset_contact_residual, 1, [self.stats])
         u = s.u
         self._predict_cmds, self._normal_cmds, self._friction_cmds, self._penalty_cmds = [], [], [], []
+        self._partition_cmds = []
         for dr in self.directions:
             out = [dr.c_face, dr.c_weight, dr.c_normal, dr.c_gap, dr.c_w, dr.c_lambda, dr.c_friction, self.stats,
                    self.istats]
@@ -273,14 +281,21 @@ class ContactSystem:
                     [dr.slaves, dr.faces, dr.face_is_quad, m.x0, m.mass, m.bc_mask, dr.tolerance_length,
                      float(dr.settings.overclosure_steps), s.clock, u, dr.candidates, dr.candidate_count,
                      dr.u_at_build, dr.centroids, dr.face_reach, dr.overclosure, dr.c_slot], out))
+            mirror_lambda = dr.mirror.c_lambda if dr.mirror is not None else dr.c_lambda
+            if dr.mirror is not None:
+                self._partition_cmds.append(cmd(
+                    kc.find_mirror_constraints, dr.count,
+                    [dr.slaves, dr.mirror.slave_index, dr.c_face, dr.c_weight, dr.mirror.c_face], [dr.c_partner]))
             self._normal_cmds.append(cmd(
                 kc.correct_crack_contact_normal, dr.count,
-                [dr.slaves, m.x0, m.mass, m.bc_mask, dr.tolerance_length, dr.partition, s.clock, u, self.force_n,
+                [dr.slaves, m.x0, m.mass, m.bc_mask, dr.tolerance_length, dr.partition, dr.c_partner, mirror_lambda,
+                 s.clock, u, self.force_n,
                  dr.c_face, dr.c_weight, dr.c_normal, dr.c_gap, dr.c_w], [dr.c_lambda, self.dforce, self.stats]))
             if dr.settings.mu > 0:
                 self._friction_cmds.append(cmd(
                     kc.correct_crack_contact_friction, dr.count,
-                    [dr.slaves, m.mass, m.bc_mask, float(dr.settings.mu), dr.partition, s.clock, s.v_half,
+                    [dr.slaves, m.mass, m.bc_mask, float(dr.settings.mu), dr.partition, dr.c_partner, mirror_lambda,
+                     s.clock, s.v_half,
                      self.force_n, self.force_t, dr.c_face, dr.c_weight, dr.c_normal, dr.c_w, dr.c_lambda],
                     [dr.c_friction, self.dforce]))
             for energy in (0, 1):
@@ -305,6 +320,8 @@ class ContactSystem:
     def _predict(self):
         self._reset.launch()
         for c in self._predict_cmds:
+            c.launch()
+        for c in self._partition_cmds:
             c.launch()
         return self.stats.numpy(), self.istats.numpy()
 
@@ -368,6 +385,24 @@ class ContactSystem:
         self.max_residual = float(stats[kc.STAT_MAX_PENETRATION])
         for k in range(len(self.directions)):
             self._penalty_cmds[2 * k + int(energy)].launch()
+
+    def crack_opening(self) -> np.ndarray:
+        """Normal gap of every slave node to its partner face [m] (> 0 open), 0 elsewhere, shape (node_count,)."""
+        opening = np.zeros(self.model.node_count)
+        for dr in self.directions:
+            if dr.count == 0:
+                continue
+            if dr.opening_points is None:
+                dr.opening_points = wp.array(np.arange(dr.count, dtype=np.int32), dtype=wp.int32,
+                                             device=self.model.device)
+                dr.opening_out = wp.zeros((dr.count, 2), dtype=wp.float32, device=self.model.device)
+            wp.launch(kc.gather_crack_opening, dim=dr.count,
+                      inputs=[dr.opening_points, dr.slaves, self.model.x0, self.state.u, dr.c_face, dr.c_weight,
+                              dr.c_normal, dr.c_gap], outputs=[dr.opening_out], device=self.model.device)
+            g = dr.opening_out.numpy()[:, 0].astype(np.float64)
+            ok = np.isfinite(g)
+            opening[dr.slave_ids[ok]] = np.maximum(g[ok], 0.0)
+        return opening
 
     def resultants(self) -> tuple[float, float]:
         """(Σ normal force, Σ friction force magnitude) [N] over all constraints, as applied in the last step."""

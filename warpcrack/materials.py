@@ -198,3 +198,43 @@ def max_wave_speed(D: np.ndarray, rho: float, directions: int = 2000) -> float:
     gamma = np.einsum("ijkl,nj,nl->nik", C, n, n)
     lam_max = np.linalg.eigvalsh(gamma)[:, -1].max()
     return 1.005 * math.sqrt(lam_max / rho)
+
+
+def _transversely_isotropic(name, E1, E2, nu12, G12, nu23, rho) -> Orthotropic:
+    """A unidirectional ply: axis 1 along the fibres, isotropic in the 2–3 plane (G23 = E2 / (2(1 + ν23)))."""
+    return Orthotropic(E1, E2, E2, nu12, nu12, nu23, G12, G12, E2 / (2.0 * (1.0 + nu23)), rho, name=name)
+
+
+# Named materials (SI units). Sources:
+#   steel            — EN 1993-1-1 §3.2.6 (E = 210 GPa, ν = 0.3), ρ = 7850 kg/m³.
+#   aluminium_6061   — ASM Handbook vol. 2, 6061-T6: E = 68.9 GPa, ν = 0.33, ρ = 2700 kg/m³.
+#   carbon_epoxy     — T300/5208 unidirectional ply, Tsai & Hahn, Introduction to Composite Materials (1980),
+#                      Table 1.1: E1 = 181 GPa, E2 = 10.3 GPa, ν12 = 0.28, G12 = 7.17 GPa, ρ = 1600 kg/m³;
+#                      ν23 = 0.49 assumed (typical matrix-dominated value), transversely isotropic.
+#   glass_epoxy      — Scotchply 1002 E-glass/epoxy ply, Tsai & Hahn (1980), Table 1.1: E1 = 38.6 GPa,
+#                      E2 = 8.27 GPa, ν12 = 0.26, G12 = 4.14 GPa, ρ = 1800 kg/m³; ν23 = 0.40 assumed.
+#   epoxy            — neat epoxy resin, typical values: E = 3.5 GPa, ν = 0.35, ρ = 1200 kg/m³.
+#   pvc_foam         — Divinycell H100 core (DIAB datasheet: shear modulus 35 MPa, density 100 kg/m³) taken as
+#                      isotropic with ν = 0.3 and E = 2G(1+ν) = 91 MPa, so that the core shear stiffness, which
+#                      governs a sandwich beam, is the datasheet's.
+MATERIALS = {
+    "steel": Isotropic(210e9, 0.3, 7850.0, name="steel"),
+    "aluminium_6061": Isotropic(68.9e9, 0.33, 2700.0, name="aluminium_6061"),
+    "carbon_epoxy": _transversely_isotropic("carbon_epoxy", 181e9, 10.3e9, 0.28, 7.17e9, 0.49, 1600.0),
+    "glass_epoxy": _transversely_isotropic("glass_epoxy", 38.6e9, 8.27e9, 0.26, 4.14e9, 0.40, 1800.0),
+    "epoxy": Isotropic(3.5e9, 0.35, 1200.0, name="epoxy"),
+    "pvc_foam": Isotropic(91e6, 0.3, 100.0, name="pvc_foam"),
+}
+
+
+def material(name: str):
+    """A named material from ``MATERIALS`` (see the sources there), with a clear error for unknown names."""
+    if name not in MATERIALS:
+        raise MaterialError(f"unknown material '{name}'; the library has {sorted(MATERIALS)} — or define your own "
+                            "(Isotropic(E, nu, rho) / Orthotropic(...)).")
+    return MATERIALS[name]
+
+
+def axial_modulus(mat) -> float:
+    """Modulus along material axis 1 [Pa] (E for isotropic), as used for a ply in beam theory."""
+    return mat.E if isinstance(mat, Isotropic) else mat.E1

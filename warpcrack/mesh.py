@@ -259,6 +259,24 @@ def _positive_length(value, name: str) -> float:
     return v
 
 
+def _segments(value, total: float, name: str) -> tuple[list[int], list[float]]:
+    """(element counts, cumulative height fractions) of uniformly meshed segments along one edge."""
+    if isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        return [_element_count(value, name)], [1.0]
+    try:
+        pairs = [(float(a), b) for a, b in value]
+    except (TypeError, ValueError):
+        raise MeshError(f"box_mesh: {name} = {value!r}; give an element count or a list of (length, count) "
+                        "segments.") from None
+    if not pairs:
+        raise MeshError(f"box_mesh: {name} has no segments.")
+    counts = [_element_count(b, f"{name} segment {k} count") for k, (_, b) in enumerate(pairs)]
+    lengths = [_positive_length(a, f"{name} segment {k} length") for k, (a, _) in enumerate(pairs)]
+    if abs(sum(lengths) - total) > 1e-9 * total:
+        raise MeshError(f"box_mesh: the {name} segment lengths add up to {sum(lengths):.9g} m, not {total:.9g} m.")
+    return counts, (np.cumsum(lengths) / sum(lengths)).tolist()
+
+
 def _element_count(value, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise MeshError(f"box_mesh: {name} = {value!r}; give the element count as an integer ≥ 1.")
@@ -273,8 +291,9 @@ def box_mesh(length: float, width: float, layers, nx: int, ny: int, *, element_s
         length: Box length along x [m].
         width: Box width along y [m].
         layers: ``Layer`` objects from the bottom (z = 0) up; their thicknesses add up to the box height.
-        nx: Element count along x.
-        ny: Element count along y.
+        nx: Element count along x, or segments ``[(length_1, count_1), (length_2, count_2), ...]`` adding up to
+            ``length``, each meshed uniformly (so that, e.g., a delamination starts and ends on a node line).
+        ny: Element count along y, or segments like ``nx``.
         element_shape: ``"hexahedron"`` (nx·ny·Σ elements hexahedra) or ``"tetra"`` (gmsh splits every prism of
             the extruded triangles into three tetrahedra, six per hexahedral cell, conforming across cells).
         origin: Coordinates of the corner (x, y, z) = (0, 0, 0) of the box [m].
@@ -284,8 +303,8 @@ def box_mesh(length: float, width: float, layers, nx: int, ny: int, *, element_s
     """
     length = _positive_length(length, "length")
     width = _positive_length(width, "width")
-    nx = _element_count(nx, "nx")
-    ny = _element_count(ny, "ny")
+    nx = _segments(nx, length, "nx")
+    ny = _segments(ny, width, "ny")
     if element_shape not in CELL_NODE_COUNT:
         raise MeshError(f"box_mesh: element_shape = {element_shape!r}; use 'hexahedron' or 'tetra'.")
     layers = list(layers) if not isinstance(layers, Layer) else [layers]
@@ -352,9 +371,9 @@ def _gmsh_layered_box(length, width, layers, nx, ny, element_shape, origin):
     with _gmsh_session() as gmsh:
         geo = gmsh.model.geo
         corner = geo.addPoint(*origin)
-        line = geo.extrude([(0, corner)], length, 0.0, 0.0, numElements=[nx])[1]
+        line = geo.extrude([(0, corner)], length, 0.0, 0.0, numElements=nx[0], heights=nx[1])[1]
         # recombine=False leaves triangles, whose extruded prisms gmsh then splits into tetrahedra
-        surface = geo.extrude([line], 0.0, width, 0.0, numElements=[ny], recombine=recombine)[1]
+        surface = geo.extrude([line], 0.0, width, 0.0, numElements=ny[0], heights=ny[1], recombine=recombine)[1]
         volumes = []
         for layer in layers:
             # extrude() returns the top surface first, then the volume

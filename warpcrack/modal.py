@@ -15,7 +15,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 __all__ = ["assemble_stiffness", "lumped_mass_vector", "free_dofs", "modal_analysis", "ModalResult",
-           "max_frequency", "critical_time_step"]
+           "max_frequency", "critical_time_step", "tie_matrix", "bending_modes"]
 
 log = logging.getLogger(__name__)
 
@@ -66,28 +66,59 @@ class ModalResult:
     shapes: np.ndarray
 
 
-def modal_analysis(model, modes: int = 6, sigma: float | None = None, K=None) -> ModalResult:
+def tie_matrix(node_count: int, pairs) -> tuple[sp.csr_matrix, np.ndarray]:
+    """P (3n × 3n_r) that gives node b the displacement of node a for every pair (a, b), and the node map."""
+    node_map = np.arange(node_count)
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    node_map[pairs[:, 1]] = pairs[:, 0]
+    kept, reduced = np.unique(node_map, return_inverse=True)
+    rows = (3 * np.arange(node_count)[:, None] + np.arange(3)).ravel()
+    cols = (3 * reduced[:, None] + np.arange(3)).ravel()
+    P = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(3 * node_count, 3 * kept.size))
+    return P, reduced
+
+
+def modal_analysis(model, modes: int = 6, sigma: float | None = None, K=None, tie=None) -> ModalResult:
     """Lowest ``modes`` eigenpairs by shift-invert Lanczos (scipy eigsh) on the free dofs.
 
     Args:
         model: The finalized model.
         modes: Number of modes.
         sigma: Shift [rad²/s²]; default −1, which also handles unconstrained (free-floating) models.
-        K: Optional pre-assembled stiffness (e.g. with crack faces tied).
+        K: Optional pre-assembled stiffness.
+        tie: Node pairs (a, b) moving together, e.g. ``crack.twins`` for the crack closed (faces tied); without
+            it crack faces are free (crack open).
     """
     K = assemble_stiffness(model) if K is None else K
     m = lumped_mass_vector(model)
-    free = free_dofs(model)
+    fixed = np.ones(3 * model.node_count, dtype=bool)
+    fixed[free_dofs(model)] = False
+    if tie is not None and len(tie):
+        P, _ = tie_matrix(model.node_count, tie)
+        K = (P.T @ K @ P).tocsr()
+        m = P.T @ m
+        fixed = (P.T @ fixed.astype(float)) > 0
+    else:
+        P = None
+    free = np.flatnonzero(~fixed)
     Kf = K[free][:, free].tocsc()
     Mf = sp.diags(m[free]).tocsc()
     k = min(modes, free.size - 1)
     vals, vecs = spla.eigsh(Kf, k=k, M=Mf, sigma=-1.0 if sigma is None else sigma, which="LM")
     order = np.argsort(vals)
     vals, vecs = np.maximum(vals[order], 0.0), vecs[:, order]
-    full = np.zeros((k, 3 * model.node_count))
+    full = np.zeros((k, K.shape[0]))
     full[:, free] = vecs.T
+    if P is not None:
+        full = (P @ full.T).T
     omega = np.sqrt(vals)
     return ModalResult(omega / (2 * np.pi), omega, full.reshape(k, model.node_count, 3))
+
+
+def bending_modes(result: ModalResult, axis: int = 2, share: float = 0.6) -> np.ndarray:
+    """Frequencies [Hz] of the modes whose motion is mostly along ``axis`` (z: bending in the x–z plane)."""
+    s = (result.shapes[..., axis] ** 2).sum(axis=1) / np.maximum((result.shapes**2).sum(axis=(1, 2)), 1e-300)
+    return result.frequencies_hz[s > share]
 
 
 def max_frequency(model, K=None) -> float:

@@ -252,3 +252,71 @@ class ContactRecorder:
         if self._file:
             self._file.close()
             self._file = None
+
+
+class FieldWriter:
+    """Field frames as a ParaView time series: ``fields/frame_XXXXX.vtu`` (meshio) plus ``fields.pvd``.
+
+    Each frame holds point data ``displacement`` [m], ``velocity`` [m/s], ``acceleration`` [m/s²] and, with
+    contact, ``crack_opening`` [m] (normal gap of crack-face nodes, > 0 open); cell data ``block`` (the element
+    block, i.e. the layer of a layered mesh). The .pvd is rewritten after every frame, so a stopped run leaves a
+    valid series that ParaView opens as an animation.
+    """
+
+    def __init__(self, model, run_dir: str, name: str = "fields"):
+        import meshio  # noqa: F401  (fail early if missing)
+
+        self.model = model
+        self.run_dir = run_dir
+        self.name = name
+        self.folder = os.path.join(run_dir, name)
+        os.makedirs(self.folder, exist_ok=True)
+        self.pvd = os.path.join(run_dir, f"{name}.pvd")
+        self.frames: list[tuple[float, str]] = []
+        self.cells = []
+        self.block_ids = []
+        for k, b in enumerate(model.blocks):
+            self.cells.append((b.type.meshio_cell, b.connectivity))
+            self.block_ids.append(np.full(b.element_count, k, dtype=np.int32))
+
+    def write(self, state, time_s: float, crack_opening: np.ndarray | None = None) -> str:
+        """Write the frame at t_n (reconstructed after the update of step n, like the histories)."""
+        import meshio
+
+        clock = state.clock.numpy()
+        dt_next = clock[2]
+        v_half = state.v_half.numpy().astype(np.float64)
+        a = state.a.numpy().astype(np.float64)
+        u = state.u.numpy().astype(np.float64) - dt_next * v_half
+        v = v_half - 0.5 * dt_next * a
+        point_data = {"displacement": u, "velocity": v, "acceleration": a}
+        if crack_opening is not None:
+            point_data["crack_opening"] = np.asarray(crack_opening, dtype=np.float64)
+        cell_types = {}
+        for ct, conn in self.cells:
+            cell_types.setdefault(ct, []).append(conn)
+        cells = [(ct, np.concatenate(c)) for ct, c in cell_types.items()]
+        blocks = {}
+        for (ct, _), ids in zip(self.cells, self.block_ids):
+            blocks.setdefault(ct, []).append(ids)
+        cell_data = {"block": [np.concatenate(blocks[ct]) for ct, _ in cells]}
+        rel = os.path.join(self.name, f"frame_{len(self.frames):05d}.vtu")
+        meshio.write(os.path.join(self.run_dir, rel), meshio.Mesh(self.model.coords, cells, point_data=point_data,
+                                                                  cell_data=cell_data), binary=True)
+        self.frames.append((time_s, rel))
+        self._write_pvd()
+        return rel
+
+    def _write_pvd(self) -> None:
+        lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
+                 "  <Collection>"]
+        lines += [f'    <DataSet timestep="{t:.9g}" group="" part="0" file="{f}"/>' for t, f in self.frames]
+        lines += ["  </Collection>", "</VTKFile>", ""]
+        tmp = self.pvd + ".tmp"
+        with open(tmp, "w") as fh:
+            fh.write("\n".join(lines))
+        os.replace(tmp, self.pvd)
+
+    @property
+    def files(self) -> list[str]:
+        return [self.pvd] + [os.path.join(self.run_dir, f) for _, f in self.frames]

@@ -24,7 +24,7 @@ from .kernels.integrate import (CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY
                                 integrate_central_difference_kernel)
 from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .model import Model, State
-from .output import ContactRecorder, EnergyRecorder, HistoryRecorder, energy_record
+from .output import ContactRecorder, EnergyRecorder, FieldWriter, HistoryRecorder, energy_record
 
 __all__ = ["ExplicitSolver", "Simulation", "RunResult", "DivergenceError", "TimeStepError", "internal_force"]
 
@@ -184,6 +184,7 @@ class Simulation:
         history_sets: Node sets whose u, v, a are recorded.
         history_interval: Sampling interval of histories [s] (default every step).
         per_node: Record every node of the history sets, not only set means.
+        field_interval: Interval of field frames (``fields.pvd`` + VTU, needs output_dir) [s]; None: none.
         energy_interval: Interval of the energy-balance output [s] (default: 200 records over the run).
         check_interval: Steps between divergence checks (NaN/Inf, exploding energy, balance error).
         energy_tolerance: Stop when the energy-balance error exceeds this (None: never stop on it).
@@ -194,7 +195,8 @@ class Simulation:
 
     def __init__(self, model: Model, *, dt: float | None = None, safety: float = 0.9, force_dt: bool = False,
                  output_dir: str | None = None, history_sets=(), history_interval: float | None = None,
-                 per_node: bool = False, energy_interval: float | None = None, check_interval: int = 20,
+                 per_node: bool = False, field_interval: float | None = None,
+                 energy_interval: float | None = None, check_interval: int = 20,
                  energy_tolerance: float | None = 0.05, explode_factor: float = 10.0, progress: bool | None = None,
                  control=None):
         if not (0.0 < safety <= 1.0):
@@ -231,6 +233,8 @@ class Simulation:
         self.history = HistoryRecorder(model, self.history_sets, self._path("history.csv"), per_node=per_node)
         self.energy = EnergyRecorder(self._path("energy.csv"))
         self.contact = ContactRecorder(self._path("contact.csv")) if self.solver.contact is not None else None
+        self.field_interval = field_interval
+        self.fields = FieldWriter(model, output_dir) if (field_interval and output_dir) else None
         self.max_residual_penetration = 0.0
 
     def _path(self, name):
@@ -267,6 +271,7 @@ class Simulation:
                 raise ValueError(f"run: t_end = {t_end!r} must be after the current time {self.time:.6g} s.")
             steps = int(math.ceil((t_end - self.time) / self.dt - 1e-9))
         hist_every = self._interval_steps(self.history_interval, 1)
+        field_every = self._interval_steps(self.field_interval, 0) if self.fields is not None else 0
         energy_every = self._interval_steps(self.energy_interval, steps // 200)
         show = self.progress if self.progress is not None else sys.stderr.isatty()
         bar = None
@@ -290,6 +295,9 @@ class Simulation:
                     self.history.sample(self.state, self.time)
                     if self.contact is not None:
                         self.contact.add(self.time, self.solver.contact)
+                if field_every and n % field_every == 0:
+                    c = self.solver.contact
+                    self.fields.write(self.state, self.time, c.crack_opening() if c is not None else None)
                 if check:
                     self._check_energy(want_energy)
                 self.solver.advance_clock()
@@ -367,6 +375,8 @@ class Simulation:
 
     def _result(self, steps: int, wall: float) -> RunResult:
         files = [p for p in (self.history.path, self.energy.path, self.contact.path if self.contact else None) if p]
+        if self.fields is not None:
+            files += self.fields.files
         c = self.solver.contact
         return RunResult(steps=steps, time=self.time, dt=self.dt, wall_s=wall, history=self.history.result(),
                          energy=self.energy.as_arrays(), energy_balance_error=self.energy.max_error, files=files,
