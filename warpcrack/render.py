@@ -298,7 +298,9 @@ def _color_limits(spec: _FieldSpec, vmin: float, vmax: float, clim=None) -> tupl
     return vmin, vmax
 
 
-def _format_scale(scale: float) -> str:
+def _format_scale(scale: float, u_max: float) -> str:
+    if u_max == 0.0:
+        return "undeformed (u = 0)"
     if scale == 0.0:
         return "undeformed (scale 0)"
     if scale == 1.0:
@@ -505,9 +507,10 @@ def _set_frame(scene: _Scene, reference_points: np.ndarray, displacement: np.nda
     scene.text.input = text
 
 
-def _annotation(title: str, time: float | None, time_reference: float | None, scale: float, extra: str = "") -> str:
+def _annotation(title: str, time: float | None, time_reference: float | None, scale: float, u_max: float,
+                extra: str = "") -> str:
     parts = [_format_time(time, time_reference)] if time is not None else []
-    parts.append(_format_scale(scale))
+    parts.append(_format_scale(scale, u_max))
     if extra:
         parts.append(extra)
     return f"{title}\n" + "     ".join(parts)
@@ -595,7 +598,7 @@ def render_deformed(source, png_path, *, field: str = "displacement", scale: flo
 
     extra = f"max {spec.label} = {float(values.max()):.3g} {spec.unit}".rstrip() if values.size else ""
     text = _annotation(title if title is not None else _FIELD_TITLES.get(spec.name, spec.name), time, None, scale,
-                       extra)
+                       u_max, extra)
     png_path = Path(png_path)
     png_path.parent.mkdir(parents=True, exist_ok=True)
     with _quiet_vtk():
@@ -605,6 +608,7 @@ def render_deformed(source, png_path, *, field: str = "displacement", scale: flo
             _set_frame(scene, surface_reference, surface_u, scale, surface_values, text)
             ranges = _projected_range(np.vstack([np.asarray(surface.points), np.asarray(outline.points)]), view)
             _fit_camera(scene.plotter, ranges, view, window_size, zoom)
+            scene.plotter.render()
             scene.plotter.screenshot(str(png_path), transparent_background=False)
         finally:
             scene.plotter.close()
@@ -745,7 +749,9 @@ def render_animation(run_dir, gif_path=None, mp4_path=None, *, field: str = "dis
             _fit_camera(scene.plotter, ranges, view, window_size, zoom)
             for time, su, values in cached:
                 _set_frame(scene, surface_reference, su, scale, values,
-                           _annotation(heading, time, time_reference, scale))
+                           _annotation(heading, time, time_reference, scale, u_max))
+                # pyvista's screenshot re-renders only the first time; later frames need an explicit render.
+                scene.plotter.render()
                 image = _pad_even(np.asarray(scene.plotter.screenshot(return_img=True))[:, :, :3])
                 if gif_path is not None:
                     gif_frames.append(Image.fromarray(image).quantize(colors=256, method=Image.Quantize.FASTOCTREE,

@@ -1,0 +1,131 @@
+"""Run a scene into a run directory: echoed scene, histories, energies, contact, field frames, spectra and
+``summary.json`` (DESIGN §2.5).
+
+Run directory layout::
+
+    scene.toml            the scene file as given          scene_resolved.json   after --quick overrides
+    history.csv           u, v, a at the history sets      energy.csv            energy balance
+    contact.csv           contact pairs, forces, penetration (scenes with contact)
+    fields.pvd, fields/   field frames (ParaView: open fields.pvd, press play)
+    spectrum.png          amplitude spectra of the history sets
+    summary.json          steps, dt_s, wall_s, energy_balance_error, max_penetration_m, peaks_hz, files, ...
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import logging
+import os
+import shutil
+
+import numpy as np
+
+from .scene import Scene, build_scene, load_scene
+
+__all__ = ["run_scene", "history_peaks", "DEFAULT_HISTORY_SETS"]
+
+log = logging.getLogger(__name__)
+
+DEFAULT_HISTORY_SETS = ("sensor_tip", "load_point")
+
+
+def history_peaks(history: dict, count: int = 6, quantity: str = "a") -> dict:
+    """Spectrum peaks [Hz] of the z component of each recorded set (the vertical response of a beam)."""
+    from .spectra import amplitude_spectrum, spectrum_peaks
+
+    out = {}
+    for name, h in history.items():
+        if name.startswith("_") or h["t"].size < 16:
+            continue
+        t = h["t"]
+        f, amp, bin_hz = amplitude_spectrum(t, h[quantity][:, 2])
+        fmin = 2.0 / max(t[-1] - t[0], 1e-30)
+        out[name] = [round(float(x), 3) for x in spectrum_peaks(f, amp, count=count, fmin=fmin)]
+    return out
+
+
+def _plot_history_spectra(path, history, title):
+    from .spectra import amplitude_spectrum, plot_spectra
+
+    curves = []
+    for name, h in history.items():
+        if name.startswith("_") or h["t"].size < 16:
+            continue
+        f, amp, _ = amplitude_spectrum(h["t"], h["a"][:, 2])
+        curves.append({"label": f"{name} a_z", "f": f, "amp": amp})
+    if curves:
+        fmax = min(float(curves[0]["f"][-1]), 5000.0)
+        plot_spectra(curves, path, fmax=fmax, title=title, ylabel="acceleration amplitude [m/s²]")
+        return path
+    return None
+
+
+def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | None = None, quick: bool = False,
+              contact: str | None = None, progress: bool | None = None) -> dict:
+    """Build and run a scene; returns the summary (also written to ``out_dir/summary.json``).
+
+    Args:
+        scene: A Scene or the path of a scene file.
+        out_dir: Run directory (default ``runs/<scene name>``).
+        device: Overrides the scene's device.
+        quick: Apply the scene's [quick] overrides (short run for tests and first looks).
+        contact: Overrides the contact method ('kinematic', 'penalty', 'off').
+        progress: Progress bar (default: when stderr is a terminal).
+    """
+    from .solver import Simulation
+
+    scene = load_scene(scene) if isinstance(scene, str) else scene
+    if quick:
+        scene = scene.quick()
+    out_dir = out_dir or os.path.join("runs", scene.name + ("_quick" if quick else ""))
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, "scene.toml"), "w") as fh:
+        fh.write(scene.text)
+    with open(os.path.join(out_dir, "scene_resolved.json"), "w") as fh:
+        json.dump({"source": os.path.abspath(scene.path), "quick": quick, "contact_override": contact,
+                   "scene": scene.data}, fh, indent=2)
+    built = build_scene(scene, device=device, contact=contact)
+    model = built.model
+    d = scene.data
+    out = d.get("output", {})
+    t = d["time"]
+    history_sets = out.get("history_sets") or [s for s in DEFAULT_HISTORY_SETS if s in model.node_sets]
+    sim = Simulation(model, dt=t.get("dt"), safety=t.get("safety", 0.9), output_dir=out_dir,
+                     history_sets=history_sets, history_interval=out.get("history_interval"),
+                     field_interval=out.get("field_interval") or None, energy_interval=out.get("energy_interval"),
+                     check_interval=out.get("check_interval", 20), progress=progress)
+    log.info("running '%s': %d nodes, %d elements, dt %.4g s, %d steps", scene.name, model.node_count,
+             model.element_count, sim.dt, int(np.ceil(t["end"] / sim.dt)))
+    result = sim.run(t_end=t["end"])
+    sim.close()
+    peaks = history_peaks(result.history)
+    files = [os.path.relpath(p, out_dir) for p in result.files]
+    png = _plot_history_spectra(os.path.join(out_dir, "spectrum.png"), result.history, scene.name)
+    files += ["scene.toml", "scene_resolved.json"] + ([os.path.relpath(png, out_dir)] if png else [])
+    b, k = model.element_block(model.critical_element)
+    summary = {
+        "scene": scene.name,
+        "steps": result.steps,
+        "dt_s": result.dt,
+        "t_end_s": result.time,
+        "wall_s": round(result.wall_s, 3),
+        "steps_per_s": round(result.steps_per_second, 1),
+        "energy_balance_error": result.energy_balance_error,
+        "max_penetration_m": result.max_penetration,
+        "peaks_hz": peaks,
+        "model": {"nodes": model.node_count, "elements": model.element_count,
+                  "element_types": sorted({blk.kind for blk in model.blocks}),
+                  "stable_dt_s": model.stable_dt, "critical_element": model.describe_element(model.critical_element),
+                  "mass_kg": model.total_mass()},
+        "contact": {"method": built.contact_method, **result.contact_stats,
+                    "max_active_pairs": int(result.contact["active"].max()) if result.contact else 0},
+        "device": str(model.device),
+        "quick": quick,
+        "date": datetime.datetime.now().isoformat(timespec="seconds"),
+    }
+    summary_path = os.path.join(out_dir, "summary.json")
+    summary["files"] = sorted(set(files + ["summary.json"]))
+    with open(summary_path, "w") as fh:
+        json.dump(summary, fh, indent=2)
+    return summary
