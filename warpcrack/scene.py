@@ -329,6 +329,11 @@ def parse_scene(text: str, path: str = "<scene>") -> Scene:
         if ("force" in load) == ("force_per_node" in load):
             raise checker.error(["load", i], "give exactly one of force (resultant) or force_per_node")
     geo = data.get("geometry")
+    names = [layer["name"] for layer in (geo or {}).get("layers", [])]
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            raise checker.error(["geometry", "layers", i, "name"], f"layer name '{name}' repeats; give every layer "
+                                                                    "its own name")
     if geo and "delamination" in geo and "interface" in geo["delamination"] and "between" in geo["delamination"]:
         raise checker.error(["geometry", "delamination"], "give interface (an index) or between (two layer names), "
                                                            "not both")
