@@ -121,6 +121,7 @@ def main(argv=None):
     p.add_argument("--out", default="runs/bar_impact")
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
+    wp.config.log_level = 30  # warnings only
     nx = args.nx or (50 if args.quick else 200)
     with wp.ScopedDevice(args.device):
         numbers, (t, force) = run(nx, args.element, args.device, args.out)

@@ -113,6 +113,7 @@ def main(argv=None):
     p.add_argument("--out", default="runs/cantilever", help="output directory (histories, energy, PNG)")
     p.add_argument("--json", default=None, help="write the numbers to this JSON file")
     args = p.parse_args(argv)
+    wp.config.log_level = 30  # warnings only
     mesh_n = args.mesh or ((20, 1, 2) if args.quick else (60, 4, 2))
     t_end = args.t_end or (0.03 if args.quick else 0.1)
     with wp.ScopedDevice(args.device):

@@ -79,6 +79,7 @@ def main(argv=None):
     p.add_argument("--out", default=None)
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
+    wp.config.log_level = 30  # warnings only
     with wp.ScopedDevice(args.device):
         numbers = run(args.mu, args.v0, args.push_ratio, device=args.device, out_dir=args.out)
     for k, v in numbers.items():

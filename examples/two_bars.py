@@ -83,6 +83,7 @@ def main(argv=None):
     p.add_argument("--out", default=None)
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
+    wp.config.log_level = 30  # warnings only
     nx = args.nx or (25 if args.quick else 100)
     with wp.ScopedDevice(args.device):
         numbers = run(nx, args.element, args.device, args.out, args.weighting)
