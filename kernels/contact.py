@@ -329,16 +329,19 @@ def predict_crack_contact(
         elif jj <= first:
             j = jj - 1
         f = candidates[s, j]
-        # |x_face − p| ≥ |centroid − p| − reach: a face that cannot be closer is not projected
-        if wp.length((centroids[f] - origin) - p) - face_reach[f] > best:
-            continue
         face = faces[f]
         xa = (x0[face[0]] - origin) + u_pred[face[0]]
         xb = (x0[face[1]] - origin) + u_pred[face[1]]
         xc = (x0[face[2]] - origin) + u_pred[face[2]]
         xd = xc
+        centre = (xa + xb + xc) / 3.0
         if face_is_quad[f] != 0:
             xd = (x0[face[3]] - origin) + u_pred[face[3]]
+            centre = 0.25 * (xa + xb + xc + xd)
+        # |x_face − p| ≥ |centre − p| − reach: a face that cannot be closer is not projected (the reach, centre to
+        # farthest node in the reference shape, grows by at most the strain: 5 % margin for small strains)
+        if wp.length(centre - p) - face_reach[f] > best:
+            continue
         w, n = project_on_face(p, xa, xb, xc, xd, face_is_quad[f])
         x_m = w[0] * xa + w[1] * xb + w[2] * xc + w[3] * xd
         d = wp.length(x_m - p)

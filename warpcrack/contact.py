@@ -53,7 +53,7 @@ class ContactSettings:
     skin: float | None = None
     tolerance: float = 1e-6
     max_iterations: int = 50
-    friction_iterations: int = 4
+    friction_iterations: int = 2
     overclosure_steps: int = 100
 
     def __post_init__(self):
@@ -151,9 +151,9 @@ class _Direction:
             size = float(_face_size(X, padded).max())
             self.skin = settings.skin if settings.skin is not None else 0.5 * size
             self.radius = float(reach + self.skin)
-            # per-face reach (centroid to farthest node) + skin: a bound that stays valid until the next rebuild
-            face_reach = np.max(np.where(padded >= 0, np.linalg.norm(X[np.maximum(padded, 0)] - cent[:, None],
-                                                                     axis=2), 0.0), axis=1) + 2.0 * self.skin
+            # per-face reach (centre to farthest node), with a margin for the strain of the face
+            face_reach = 1.05 * np.max(np.where(padded >= 0, np.linalg.norm(X[np.maximum(padded, 0)] - cent[:, None],
+                                                                            axis=2), 0.0), axis=1)
             self.face_reach = wp.array(face_reach.astype(np.float32), dtype=wp.float32, device=d)
             self.c_slot = wp.zeros(n, dtype=wp.int32, device=d)
             self.centroids = wp.zeros(f.shape[0], dtype=wp.vec3, device=d)
