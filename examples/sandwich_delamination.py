@@ -56,9 +56,14 @@ def modal_lines(delaminated, intact, device, modes=12):
     }
 
 
-def nearest_peaks(peaks, targets):
-    peaks = np.asarray(peaks)
-    return [float(peaks[np.argmin(np.abs(peaks - t))]) if peaks.size else float("nan") for t in targets]
+def strongest_peaks(f, amp, peaks, count=2, fmax=1000.0):
+    """The ``count`` highest-amplitude spectrum peaks below ``fmax`` [Hz], by frequency (the bending modes the
+    tip pulse excites most)."""
+    peaks = np.asarray([p for p in peaks if p < fmax])
+    if peaks.size == 0:
+        return [float("nan")] * count
+    top = peaks[np.argsort(np.interp(peaks, f, amp))[::-1][:count]]
+    return sorted(float(p) for p in top)
 
 
 def main(argv=None):
@@ -98,13 +103,13 @@ def main(argv=None):
             curves[q].append({"label": label, "f": f, "amp": amp, "color": color, "style": ls})
             if q == "u":
                 peaks = spectrum_peaks(f, amp, count=8, fmin=max(2 * bin_hz, 20.0), fmax=2500.0)
-                ref = modal["intact"] if label == "intact" else modal["crack closed"]
                 entry.update(bin_hz=bin_hz, peaks_hz=[round(float(x), 2) for x in peaks],
-                             first_two_bending_hz=nearest_peaks(peaks, ref[:2]))
+                             first_two_bending_hz=strongest_peaks(f, amp, peaks))
                 if label == "delaminated, contact" and peaks.size:
                     fundamental = float(peaks[np.argmax(np.interp(peaks, f, amp))])
                     try:
-                        harmonics = find_harmonics(f, amp, fundamental, max_order=5, bin_hz=bin_hz)
+                        # harmonics within 1 % of k·f0 (not a whole bin: the record is short, sidelobes are near)
+                        harmonics = find_harmonics(f, amp, fundamental, max_order=5)
                     except ValueError:
                         harmonics = []
                     entry["dominant_hz"] = fundamental

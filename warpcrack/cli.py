@@ -1,6 +1,6 @@
 """The ``warpcrack`` command: run, modal, spectrum, render, info (DESIGN §2.5).
 
-    warpcrack run SCENE [--out DIR] [--device D] [--quick] [--contact kinematic|penalty|off]
+    warpcrack run SCENE [--out DIR] [--device D] [--quick] [--contact kinematic|penalty|off] [--restart]
     warpcrack modal SCENE [--modes N]
     warpcrack spectrum RUN_DIR [--compare RUN_DIR ...] [--set NAME] [--quantity a|u] [--modal-from SCENE]
     warpcrack render RUN_DIR [--field displacement|crack_opening|velocity] [--scale S] [--no-animation]
@@ -32,7 +32,7 @@ def _cmd_run(args) -> int:
     from .runner import run_scene
 
     summary = run_scene(args.scene, args.out, device=args.device, quick=args.quick, contact=args.contact,
-                        progress=None if not args.no_progress else False)
+                        progress=None if not args.no_progress else False, restart=args.restart)
     out = args.out or os.path.join("runs", summary["scene"] + ("_quick" if args.quick else ""))
     print(f"{summary['scene']}: {summary['steps']} steps of {summary['dt_s']:.4g} s in {summary['wall_s']:.1f} s "
           f"({summary['steps_per_s']:.0f} steps/s) on {summary['device']}")
@@ -185,6 +185,8 @@ def main(argv=None) -> int:
     r.add_argument("--contact", choices=["kinematic", "penalty", "off"], default=None,
                    help="override the contact method")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--restart", action="store_true",
+                   help="continue the run in --out (default runs/<scene>) from its checkpoint.npz")
     m = sub.add_parser("modal", help="natural frequencies (intact, or crack open and closed)")
     m.add_argument("scene")
     m.add_argument("--modes", type=int, default=12)

@@ -17,7 +17,33 @@ from .kernels.energy import (E_HOURGLASS, E_KINETIC, E_KINETIC_NODAL, E_STRAIN, 
                              W_DAMPING, W_EXTERNAL, W_FRICTION)
 from .kernels.output import gather_nodal_history
 
-__all__ = ["HistoryRecorder", "EnergyRecorder", "EnergyRecord", "energy_record", "ContactRecorder"]
+__all__ = ["HistoryRecorder", "EnergyRecorder", "EnergyRecord", "energy_record", "ContactRecorder", "FieldWriter",
+           "truncate_csv"]
+
+
+def truncate_csv(path: str, t_end: float, header_lines: int = 2) -> int:
+    """Drop the rows of a history CSV with time (first column) ≥ ``t_end``; returns the rows kept.
+
+    Used on restart: rows written after the checkpoint are recomputed, so they must not appear twice.
+    """
+    with open(path) as fh:
+        lines = fh.readlines()
+    head, rows = lines[:header_lines], lines[header_lines:]
+    kept = [r for r in rows if r.strip() and float(r.split(",", 1)[0]) < t_end]
+    tmp = path + ".tmp"
+    with open(tmp, "w") as fh:
+        fh.writelines(head + kept)
+    os.replace(tmp, path)
+    return len(kept)
+
+
+def _open_output(path: str, append: bool, header: str):
+    """Open an output CSV, writing its header unless appending to an existing file (restart)."""
+    if append and os.path.isfile(path):
+        return open(path, "a", buffering=1)
+    fh = open(path, "w", buffering=1)
+    fh.write(header)
+    return fh
 
 _QUANTITIES = (("u", "m"), ("v", "m/s"), ("a", "m/s^2"))
 
@@ -61,17 +87,17 @@ class EnergyRecorder:
     balance error = |E_total − E_total,0| / max over the run so far of max(E_kin, E_int + E_hg, W_ext).
     """
 
-    def __init__(self, path: str | None = None):
+    def __init__(self, path: str | None = None, append: bool = False):
         self.records: list[EnergyRecord] = []
         self.errors: list[float] = []
         self.reference = None
         self.scale = 0.0
         self.input_scale = 0.0
+        self.max_error_so_far = 0.0
         self._file = None
         if path:
-            self._file = open(path, "w", buffering=1)
-            self._file.write("# warpcrack energy balance (DESIGN §1.9); energies in J, time in s\n")
-            self._file.write(",".join(EnergyRecord.FIELDS) + "\n")
+            self._file = _open_output(path, append, "# warpcrack energy balance (DESIGN §1.9); energies in J, time "
+                                                    "in s\n" + ",".join(EnergyRecord.FIELDS) + "\n")
         self.path = path
 
     def evaluate(self, rec: EnergyRecord) -> float:
@@ -91,7 +117,17 @@ class EnergyRecorder:
 
     @property
     def max_error(self) -> float:
-        return max(self.errors) if self.errors else 0.0
+        return max([self.max_error_so_far] + self.errors)
+
+    def state(self) -> dict:
+        """What a restart needs to continue the balance exactly."""
+        return {"reference": self.reference, "scale": self.scale, "input_scale": self.input_scale,
+                "max_error": self.max_error}
+
+    def restore(self, d: dict) -> None:
+        self.reference = d["reference"]
+        self.scale, self.input_scale = d["scale"], d["input_scale"]
+        self.max_error_so_far = d["max_error"]
 
     def as_arrays(self) -> dict:
         out = {f: np.array([getattr(r, a) for r in self.records]) for f, a in zip(
@@ -118,7 +154,7 @@ class HistoryRecorder:
     """
 
     def __init__(self, model, sets, path: str | None = None, per_node: bool = False, chunk_rows: int = 256,
-                 flush_seconds: float = 5.0):
+                 flush_seconds: float = 5.0, append: bool = False):
         self.model = model
         self.sets = list(sets)
         ids = [model.node_set(s, where=f"history output set '{s}'") for s in self.sets]
@@ -144,8 +180,6 @@ class HistoryRecorder:
         self.path = path
         self._file = None
         if path:
-            self._file = open(path, "w", buffering=1)
-            self._file.write("# warpcrack nodal history: set means; units t [s], u [m], v [m/s], a [m/s^2]\n")
             cols = ["t_s"]
             for s in self.sets:
                 for q, unit in _QUANTITIES:
@@ -154,7 +188,8 @@ class HistoryRecorder:
                 for nid in self.node_ids:
                     for q, unit in _QUANTITIES:
                         cols += [f"n{nid}_{q}{c}" for c in "xyz"]
-            self._file.write(",".join(cols) + "\n")
+            self._file = _open_output(path, append, "# warpcrack nodal history: set means; units t [s], u [m], "
+                                                    "v [m/s], a [m/s^2]\n" + ",".join(cols) + "\n")
 
     def sample(self, state, time_s: float) -> None:
         """Gather (u_n, v_n, a_n) of the history nodes after the update of step n."""
@@ -226,14 +261,13 @@ class ContactRecorder:
     FIELDS = ("t_s", "active", "paired", "iterations", "normal_force_N", "friction_force_N",
               "residual_penetration_m", "predicted_penetration_m")
 
-    def __init__(self, path: str | None = None):
+    def __init__(self, path: str | None = None, append: bool = False):
         self.rows: list[tuple] = []
         self.path = path
         self._file = None
         if path:
-            self._file = open(path, "w", buffering=1)
-            self._file.write("# warpcrack contact history; forces in N, lengths in m, time in s\n")
-            self._file.write(",".join(self.FIELDS) + "\n")
+            self._file = _open_output(path, append, "# warpcrack contact history; forces in N, lengths in m, time "
+                                                    "in s\n" + ",".join(self.FIELDS) + "\n")
 
     def add(self, time_s: float, contact) -> None:
         fn, ft = contact.resultants()
@@ -263,7 +297,7 @@ class FieldWriter:
     valid series that ParaView opens as an animation.
     """
 
-    def __init__(self, model, run_dir: str, name: str = "fields"):
+    def __init__(self, model, run_dir: str, name: str = "fields", keep_before: float | None = None):
         import meshio  # noqa: F401  (fail early if missing)
 
         self.model = model
@@ -278,6 +312,17 @@ class FieldWriter:
         for k, b in enumerate(model.blocks):
             self.cells.append((b.type.meshio_cell, b.connectivity))
             self.block_ids.append(np.full(b.element_count, k, dtype=np.int32))
+        if keep_before is not None and os.path.isfile(self.pvd):
+            # restart: keep the frames before the checkpoint, drop (and later rewrite) the ones after it
+            import re
+
+            with open(self.pvd) as fh:
+                for t, f in re.findall(r'timestep="([^"]+)"[^>]*file="([^"]+)"', fh.read()):
+                    if float(t) < keep_before:
+                        self.frames.append((float(t), f))
+                    elif os.path.isfile(os.path.join(run_dir, f)):
+                        os.remove(os.path.join(run_dir, f))
+            self._write_pvd()
 
     def write(self, state, time_s: float, crack_opening: np.ndarray | None = None) -> str:
         """Write the frame at t_n (reconstructed after the update of step n, like the histories)."""

@@ -30,6 +30,25 @@ log = logging.getLogger(__name__)
 DEFAULT_HISTORY_SETS = ("sensor_tip", "load_point")
 
 
+def read_history(path: str, sets) -> dict:
+    """{set: {"t", "u", "v", "a"}} of set means from a run's history.csv (the whole record, restarts included)."""
+    from .spectra import read_history_column
+
+    out = {}
+    for name in sets:
+        cols = {q: np.stack([read_history_column(path, name, q, c)[1] for c in "xyz"], axis=1) for q in "uva"}
+        out[name] = {"t": read_history_column(path, name, "u", "x")[0], **cols}
+    return out
+
+
+def _max_active_pairs(path: str) -> int:
+    """Most active contact pairs over the whole run (contact.csv), 0 without contact."""
+    if not os.path.isfile(path):
+        return 0
+    data = np.loadtxt(path, delimiter=",", skiprows=2, ndmin=2)
+    return int(data[:, 1].max()) if data.size else 0
+
+
 def history_peaks(history: dict, count: int = 6, quantity: str = "a") -> dict:
     """Spectrum peaks [Hz] of the z component of each recorded set (the vertical response of a beam)."""
     from .spectra import amplitude_spectrum, spectrum_peaks
@@ -62,7 +81,7 @@ def _plot_history_spectra(path, history, title):
 
 
 def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | None = None, quick: bool = False,
-              contact: str | None = None, progress: bool | None = None) -> dict:
+              contact: str | None = None, progress: bool | None = None, restart: bool = False) -> dict:
     """Build and run a scene; returns the summary (also written to ``out_dir/summary.json``).
 
     Args:
@@ -72,6 +91,8 @@ def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | N
         quick: Apply the scene's [quick] overrides (short run for tests and first looks).
         contact: Overrides the contact method ('kinematic', 'penalty', 'off').
         progress: Progress bar (default: when stderr is a terminal).
+        restart: Continue the run in ``out_dir`` from its checkpoint.npz (the histories continue without gaps
+            or duplicates).
     """
     from .solver import Simulation
 
@@ -80,9 +101,16 @@ def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | N
         scene = scene.quick()
     out_dir = out_dir or os.path.join("runs", scene.name + ("_quick" if quick else ""))
     os.makedirs(out_dir, exist_ok=True)
+    resolved = os.path.join(out_dir, "scene_resolved.json")
+    if restart and os.path.isfile(resolved):
+        with open(resolved) as fh:
+            before = json.load(fh)
+        if before["scene"] != scene.data or before.get("contact_override") != contact:
+            raise ValueError(f"restart: the scene (or --contact) differs from the one {out_dir} was run with; "
+                             "restart with the same scene and options, or run into a new directory.")
     with open(os.path.join(out_dir, "scene.toml"), "w") as fh:
         fh.write(scene.text)
-    with open(os.path.join(out_dir, "scene_resolved.json"), "w") as fh:
+    with open(resolved, "w") as fh:
         json.dump({"source": os.path.abspath(scene.path), "quick": quick, "contact_override": contact,
                    "scene": scene.data}, fh, indent=2)
     built = build_scene(scene, device=device, contact=contact)
@@ -94,19 +122,22 @@ def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | N
     sim = Simulation(model, dt=t.get("dt"), safety=t.get("safety", 0.9), output_dir=out_dir,
                      history_sets=history_sets, history_interval=out.get("history_interval"),
                      field_interval=out.get("field_interval") or None, energy_interval=out.get("energy_interval"),
-                     check_interval=out.get("check_interval", 20), progress=progress)
+                     check_interval=out.get("check_interval", 20), progress=progress,
+                     checkpoint_interval=out.get("checkpoint_interval", t["end"] / 10), restart=restart)
     log.info("running '%s': %d nodes, %d elements, dt %.4g s, %d steps", scene.name, model.node_count,
              model.element_count, sim.dt, int(np.ceil(t["end"] / sim.dt)))
-    result = sim.run(t_end=t["end"])
+    result = sim.run(t_end=t["end"]) if sim.time < t["end"] else sim.run(steps=0)
     sim.close()
-    peaks = history_peaks(result.history)
-    files = [os.path.relpath(p, out_dir) for p in result.files]
-    png = _plot_history_spectra(os.path.join(out_dir, "spectrum.png"), result.history, scene.name)
+    history = read_history(os.path.join(out_dir, "history.csv"), history_sets)
+    peaks = history_peaks(history)
+    files = [os.path.relpath(p, out_dir) for p in result.files] + ["checkpoint.npz"]
+    png = _plot_history_spectra(os.path.join(out_dir, "spectrum.png"), history, scene.name)
     files += ["scene.toml", "scene_resolved.json"] + ([os.path.relpath(png, out_dir)] if png else [])
     b, k = model.element_block(model.critical_element)
     summary = {
         "scene": scene.name,
-        "steps": result.steps,
+        "steps": sim.step_count,
+        "restarted": restart,
         "dt_s": result.dt,
         "t_end_s": result.time,
         "wall_s": round(result.wall_s, 3),
@@ -119,7 +150,7 @@ def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | N
                   "stable_dt_s": model.stable_dt, "critical_element": model.describe_element(model.critical_element),
                   "mass_kg": model.total_mass()},
         "contact": {"method": built.contact_method, **result.contact_stats,
-                    "max_active_pairs": int(result.contact["active"].max()) if result.contact else 0},
+                    "max_active_pairs": _max_active_pairs(os.path.join(out_dir, "contact.csv"))},
         "device": str(model.device),
         "quick": quick,
         "date": datetime.datetime.now().isoformat(timespec="seconds"),

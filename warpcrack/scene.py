@@ -18,7 +18,8 @@ README.md for the full reference and ``examples/scenes/`` for complete files::
     [contact]    method = "kinematic" | "penalty" | "off", mu, weighting, penalty, skin, tolerance, max_iterations
     [damping]    alpha, beta, bulk_viscosity
     [time]       end, dt, safety
-    [output]     history_sets, history_interval, field_interval, energy_interval, check_interval
+    [output]     history_sets, history_interval, field_interval, energy_interval, check_interval,
+                 checkpoint_interval (default: a tenth of the run)
     [run]        device
     [quick]      end, nx, ny, field_interval, history_interval (overrides for ``--quick``)
 
@@ -118,7 +119,7 @@ SCHEMA = {
     "time": {"end": (float, True, _positive), "dt": (float, False, _positive), "safety": (float, False, _unit_interval)},
     "output": {"history_sets": ("strlist", False, None), "history_interval": (float, False, _positive),
                "field_interval": (float, False, _nonneg), "energy_interval": (float, False, _positive),
-               "check_interval": (int, False, _positive)},
+               "check_interval": (int, False, _positive), "checkpoint_interval": (float, False, _positive)},
     "run": {"device": (str, False, None)},
     "quick": {"end": (float, False, _positive), "nx": (int, False, _positive), "ny": (int, False, _positive),
               "field_interval": (float, False, _nonneg), "history_interval": (float, False, _positive)},

@@ -24,7 +24,7 @@ from .kernels.integrate import (CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY
                                 integrate_central_difference_kernel)
 from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .model import Model, State
-from .output import ContactRecorder, EnergyRecorder, FieldWriter, HistoryRecorder, energy_record
+from .output import ContactRecorder, EnergyRecorder, FieldWriter, HistoryRecorder, energy_record, truncate_csv
 
 __all__ = ["ExplicitSolver", "Simulation", "RunResult", "DivergenceError", "TimeStepError", "internal_force"]
 
@@ -191,6 +191,10 @@ class Simulation:
         explode_factor: Stop when E_kin + E_int exceeds this multiple of the energy put in.
         progress: Show a progress bar (default: only when stderr is a terminal).
         control: Loads (default ``model.control``).
+        checkpoint_interval: Write ``checkpoint.npz`` (the full state) to output_dir this often [s]; the run
+            also writes one when it ends.
+        restart: Continue from ``output_dir/checkpoint.npz``: the state, the clock and the energy bookkeeping are
+            restored and the output files continue from the checkpoint time without gaps or duplicates.
     """
 
     def __init__(self, model: Model, *, dt: float | None = None, safety: float = 0.9, force_dt: bool = False,
@@ -198,7 +202,7 @@ class Simulation:
                  per_node: bool = False, field_interval: float | None = None,
                  energy_interval: float | None = None, check_interval: int = 20,
                  energy_tolerance: float | None = 0.05, explode_factor: float = 10.0, progress: bool | None = None,
-                 control=None):
+                 control=None, checkpoint_interval: float | None = None, restart: bool = False):
         if not (0.0 < safety <= 1.0):
             raise TimeStepError(f"safety = {safety!r} must be in (0, 1].")
         self.model = model
@@ -230,12 +234,24 @@ class Simulation:
         self.time = 0.0
         self._clock_host = np.zeros(4)
         self._set_clock(dt_prev=0.0, dt_next=self.dt)
-        self.history = HistoryRecorder(model, self.history_sets, self._path("history.csv"), per_node=per_node)
-        self.energy = EnergyRecorder(self._path("energy.csv"))
-        self.contact = ContactRecorder(self._path("contact.csv")) if self.solver.contact is not None else None
-        self.field_interval = field_interval
-        self.fields = FieldWriter(model, output_dir) if (field_interval and output_dir) else None
+        self.checkpoint_interval = checkpoint_interval
         self.max_residual_penetration = 0.0
+        checkpoint = None
+        if restart:
+            checkpoint = self._read_checkpoint()
+            for name in ("history.csv", "energy.csv", "contact.csv"):
+                if os.path.isfile(self._path(name)):
+                    truncate_csv(self._path(name), checkpoint["time"])
+        self.history = HistoryRecorder(model, self.history_sets, self._path("history.csv"), per_node=per_node,
+                                       append=restart)
+        self.energy = EnergyRecorder(self._path("energy.csv"), append=restart)
+        self.contact = (ContactRecorder(self._path("contact.csv"), append=restart)
+                        if self.solver.contact is not None else None)
+        self.field_interval = field_interval
+        self.fields = (FieldWriter(model, output_dir, keep_before=checkpoint["time"] if checkpoint else None)
+                       if (field_interval and output_dir) else None)
+        if checkpoint is not None:
+            self._restore(checkpoint)
 
     def _path(self, name):
         return os.path.join(self.output_dir, name) if self.output_dir else None
@@ -266,12 +282,16 @@ class Simulation:
         """
         if (t_end is None) == (steps is None):
             raise ValueError("run: give exactly one of t_end (s) or steps.")
+        if steps is not None and steps < 0:
+            raise ValueError(f"run: steps = {steps} must be ≥ 0.")
         if steps is None:
             if not (np.isfinite(t_end) and t_end > self.time):
                 raise ValueError(f"run: t_end = {t_end!r} must be after the current time {self.time:.6g} s.")
             steps = int(math.ceil((t_end - self.time) / self.dt - 1e-9))
         hist_every = self._interval_steps(self.history_interval, 1)
         field_every = self._interval_steps(self.field_interval, 0) if self.fields is not None else 0
+        ckpt_every = (self._interval_steps(self.checkpoint_interval, 0)
+                      if (self.checkpoint_interval and self.output_dir) else 0)
         energy_every = self._interval_steps(self.energy_interval, steps // 200)
         show = self.progress if self.progress is not None else sys.stderr.isatty()
         bar = None
@@ -303,6 +323,8 @@ class Simulation:
                 self.solver.advance_clock()
                 self.step_count += 1
                 self.time += self.dt
+                if ckpt_every and self.step_count % ckpt_every == 0:
+                    self.save_checkpoint()
                 if bar is not None and (self.step_count - bar_done >= 1000 or time.perf_counter() - last_bar > 0.5):
                     now = time.perf_counter()
                     bar.update(self.step_count - bar_done)
@@ -317,7 +339,68 @@ class Simulation:
                 bar.close()
             self.history.flush()
         wall = time.perf_counter() - t0
+        if self.checkpoint_interval and self.output_dir:
+            self.save_checkpoint()
         return self._result(steps, wall)
+
+    # --- checkpoint / restart ------------------------------------------------------------------------------
+    def _state_arrays(self) -> dict:
+        s = self.state
+        arrays = {name: getattr(s, name) for name in ("u", "v_half", "a", "w_ext", "w_damp", "w_contact",
+                                                       "w_friction", "clock")}
+        c = self.solver.contact
+        if c is not None:
+            for k, dr in enumerate(c.directions):
+                arrays[f"contact{k}_overclosure"] = dr.overclosure
+        return arrays
+
+    def save_checkpoint(self, path: str | None = None) -> str:
+        """Write the full state to ``output_dir/checkpoint.npz`` (atomically: a crash leaves the previous one)."""
+        path = path or self._path("checkpoint.npz")
+        if path is None:
+            raise ValueError("save_checkpoint needs an output_dir (or a path).")
+        self.history.flush()
+        data = {name: arr.numpy() for name, arr in self._state_arrays().items()}
+        c = self.solver.contact
+        meta = {"step_count": self.step_count, "time": self.time, "dt": self.dt,
+                "node_count": self.model.node_count, "element_count": self.model.element_count,
+                "energy": self.energy.state(), "max_residual_penetration": self.max_residual_penetration,
+                "contact": {"rebuilds": c.rebuilds, "nonconverged": c.nonconverged} if c is not None else None}
+        tmp = path + ".tmp.npz"
+        np.savez(tmp, meta=np.array(json.dumps(meta)), **data)
+        os.replace(tmp, path)
+        return path
+
+    def _read_checkpoint(self) -> dict:
+        path = self._path("checkpoint.npz")
+        if path is None or not os.path.isfile(path):
+            raise FileNotFoundError(f"restart: no checkpoint.npz in {self.output_dir!r}; run with a checkpoint "
+                                    "interval first (Simulation(checkpoint_interval=...); warpcrack run writes "
+                                    "one at the end).")
+        with np.load(path) as z:
+            data = {k: z[k] for k in z.files}
+        meta = json.loads(str(data.pop("meta")))
+        if meta["node_count"] != self.model.node_count or meta["element_count"] != self.model.element_count:
+            raise ValueError(f"restart: {path} is for a model with {meta['node_count']} nodes and "
+                             f"{meta['element_count']} elements, this one has {self.model.node_count} and "
+                             f"{self.model.element_count}; restart with the scene the run was made with.")
+        meta["arrays"] = data
+        return meta
+
+    def _restore(self, ckpt: dict) -> None:
+        for name, arr in self._state_arrays().items():
+            if name not in ckpt["arrays"]:
+                raise ValueError(f"restart: the checkpoint has no '{name}' (a different contact setup?).")
+            arr.assign(ckpt["arrays"][name])
+        self.step_count = int(ckpt["step_count"])
+        self.time = float(ckpt["time"])
+        self.dt = float(ckpt["dt"])
+        self._clock_host[:] = self.state.clock.numpy()
+        self.energy.restore(ckpt["energy"])
+        self.max_residual_penetration = float(ckpt["max_residual_penetration"])
+        c = self.solver.contact
+        if c is not None and ckpt.get("contact"):
+            c.rebuilds, c.nonconverged = ckpt["contact"]["rebuilds"], ckpt["contact"]["nonconverged"]
 
     def _check_energy(self, record: bool) -> None:
         values = self.state.energy.numpy()
