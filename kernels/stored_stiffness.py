@@ -1,7 +1,7 @@
 """Elements described by a stored element stiffness K_e: hex8 (2×2×2 Gauss, B-bar), hex8I, tet4 (DESIGN §1.4).
 
 K_e is computed at build time (``warpcrack.elements``) once per distinct element shape and indexed per element,
-so a structured mesh stores a handful of 24×24 matrices. f_int,e = K_e u_e; Rayleigh β adds β K_e v_e to the
+so a structured mesh stores a handful of 24×24 matrices. They are kept in float64: see the matrix-vector product. f_int,e = K_e u_e; Rayleigh β adds β K_e v_e to the
 damping force and linear bulk viscosity adds c_b ε̇_vol b_I with the element's mean gradient b.
 """
 
@@ -23,7 +23,7 @@ def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk
         # Model:
         elem_nodes: wp.array2d(dtype=wp.int32),
         elem_shape: wp.array(dtype=wp.int32),
-        shape_K: wp.array3d(dtype=wp.float32),
+        shape_K: wp.array3d(dtype=wp.float64),
         shape_b: wp.array2d(dtype=wp.vec3),
         shape_bulk: wp.array(dtype=wp.float32),
         beta: wp.float32,
@@ -62,15 +62,17 @@ def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk
             fd = wp.vec3(0.0)
             for k in range(3):
                 row = 3 * I + k
-                acc = wp.float32(0.0)
-                acc_d = wp.float32(0.0)
+                # float64 entries and sums: a bending-accurate K_e (hex8i) has entries far larger than its
+                # bending stiffness, and one float32 rounding shared by every element of a shape would bias it
+                acc = wp.float64(0.0)
+                acc_d = wp.float64(0.0)
                 for c in range(wp.static(dof_count)):
                     K_rc = shape_K[s, row, c]
-                    acc += K_rc * u_e[c]
+                    acc += K_rc * wp.float64(u_e[c])
                     if wp.static(beta_damping):
-                        acc_d += K_rc * v_e[c]
-                f[k] = acc
-                fd[k] = acc_d
+                        acc_d += K_rc * wp.float64(v_e[c])
+                f[k] = wp.float32(acc)
+                fd[k] = wp.float32(acc_d)
             node = elem_nodes[e, I]
             wp.atomic_add(f_int, node, f)
             if wp.static(beta_damping or bulk_viscosity):

@@ -68,3 +68,28 @@ def test_transient_peaks_match_modal_within_a_bin(tmp_path):
 
     img = np.asarray(Image.open(png).convert("L"))
     assert img.std() > 5.0  # not blank or single-coloured
+
+
+@pytest.mark.parametrize("kind", ["hex8r", "hex8", "hex8_bbar", "hex8i", "tet4"])
+def test_explicit_mode_frequency_equals_modal(kind):
+    """Rung 7, tight: started in its first bending mode, the explicit run oscillates at the modal frequency
+    corrected for central differences, (2/Δt) asin(ωΔt/2), to 1e-4 — float32 kernels bias no element type."""
+    from warpcrack.mesh import Layer, box_mesh
+
+    shape = "tetra" if kind == "tet4" else "hexahedron"
+    mesh = box_mesh(0.3, 0.02, [Layer(0.01, 2, "s", cantilever.STEEL)], 30, 2, element_shape=shape)
+    builder = mesh.to_builder(element=kind)
+    builder.fix("clamp")
+    modal = modal_analysis(builder.finalize("cpu"), modes=4)
+    share = (modal.shapes[..., 2] ** 2).sum(axis=1) / (modal.shapes**2).sum(axis=(1, 2))
+    k = int(np.argmax(share))
+    builder.set_initial_velocity(modal.shapes[k] * 0.01 / np.abs(modal.shapes[k]).max())
+    import warpcrack as wc
+
+    result = wc.Simulation(builder.finalize("cpu"), history_sets=["tip"]).run(t_end=4.0 / modal.frequencies_hz[k])
+    t, uz = result.history["tip"]["t"], result.history["tip"]["u"][:, 2]
+    crossings = t[1:][np.diff(np.sign(uz)) != 0]
+    f_explicit = 0.5 / np.mean(np.diff(crossings))
+    omega = 2 * np.pi * modal.frequencies_hz[k]
+    f_theory = (2 / result.dt) * np.arcsin(omega * result.dt / 2) / (2 * np.pi)
+    assert f_explicit == pytest.approx(f_theory, rel=1e-4)

@@ -24,6 +24,10 @@ log = logging.getLogger(__name__)
 
 _DOF_BITS = {"x": 1, "y": 2, "z": 4}
 _SHAPE_TOLERANCE = 1e-7  # relative to an element's size: elements closer than this share one stored shape
+_DEGENERATE = 1e-10  # det J ≤ this × (hex: (size/2)³, tet: size³) is a flat or collapsed element, not a real one
+_COINCIDENT = 1e-6  # relative to the smallest element size: nodes closer than this lie at the same place
+_OVERCLOSURE = 1e-3  # relative to the local face size: an initial crack-face overlap deeper than this is reported
+_LISTED = 8  # how many ids a message lists
 
 
 class ModelError(ValueError):
@@ -38,6 +42,25 @@ def _dof_mask(dofs: str, where: str) -> int:
     for c in dofs:
         mask |= _DOF_BITS[c]
     return mask
+
+
+def _is_real(value) -> bool:
+    """Whether value is a real number (not a string, bool or None), so that np.isfinite can take it."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def _vector3(value, where: str, key: str, unit: str, error=LoadError) -> np.ndarray:
+    """A finite 3-vector from value, with a clear error for another shape, non-numbers or NaN/Inf."""
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{where}: {key} = {value!r} is not numbers; give three components {unit}.") from None
+    if v.shape != (3,):
+        raise error(f"{where}: {key} must have 3 components (x, y, z) {unit}, got {v.tolist()!r} of shape "
+                    f"{v.shape}.")
+    if not np.all(np.isfinite(v)):
+        raise error(f"{where}: {key} {v.tolist()!r} is not finite; give real components {unit}.")
+    return v
 
 
 @dataclasses.dataclass
@@ -201,19 +224,42 @@ class Model:
         return float(self.mass_host.sum())
 
 
+def _node_ids(value, where: str) -> np.ndarray:
+    """Sorted unique node ids (int64) from a list or array, with a ModelError for what are not integer ids."""
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raw = np.asarray(None)
+    if raw.dtype == bool:
+        raise ModelError(f"{where}: got a boolean array; give node ids (e.g. np.flatnonzero(mask)), not a mask.")
+    if raw.size and not np.issubdtype(raw.dtype, np.integer):
+        integral = np.issubdtype(raw.dtype, np.floating) and np.all(np.isfinite(raw)) and \
+            np.all(raw == np.round(raw))
+        if not integral:
+            shown = np.ravel(raw)[:_LISTED].tolist() if raw.dtype != object else value
+            raise ModelError(f"{where}: node ids must be integers, got {shown!r}; give a node set name or integer "
+                             "node ids.")
+    return np.unique(raw.astype(np.int64).ravel())
+
+
 def _resolve_nodes(name_or_ids, node_sets, node_count, where) -> np.ndarray:
     if isinstance(name_or_ids, str):
         if name_or_ids not in node_sets:
-            raise ModelError(f"{where}: unknown node set '{name_or_ids}'; known sets: {sorted(node_sets) or 'none'}.")
+            raise ModelError(f"{where}: unknown node set '{name_or_ids}'; known sets: {sorted(node_sets) or 'none'}. "
+                             "Check the name or add the set with add_node_set().")
         ids = node_sets[name_or_ids]
         label = f"node set '{name_or_ids}'"
     else:
-        ids = np.unique(np.asarray(name_or_ids, dtype=np.int64).ravel())
+        ids = _node_ids(name_or_ids, where)
         label = "node list"
     if ids.size == 0:
-        raise ModelError(f"{where}: {label} is empty; a boundary condition or load needs at least one node.")
+        raise ModelError(f"{where}: {label} is empty; a boundary condition or load needs at least one node. Check "
+                         "how the set was made (a coordinate test that matched no node?) or leave the condition "
+                         "out.")
     if ids.min() < 0 or ids.max() >= node_count:
-        raise ModelError(f"{where}: {label} has node ids outside 0..{node_count - 1}.")
+        bad = ids[(ids < 0) | (ids >= node_count)]
+        raise ModelError(f"{where}: {label} has node ids outside 0..{node_count - 1}: {bad[:_LISTED].tolist()}; "
+                         "a set must number the model's nodes from 0.")
     return ids
 
 
@@ -240,6 +286,7 @@ class ModelBuilder:
         self._loads: list[tuple[object, np.ndarray | None, np.ndarray | None, Amplitude | None, str]] = []
         self._v0: list[tuple[object, np.ndarray]] = []
         self.contacts: list = []
+        self._twins: list[np.ndarray] = []
         self.gravity = np.zeros(3)
         self.alpha = 0.0
         self.beta = 0.0
@@ -252,12 +299,18 @@ class ModelBuilder:
 
     def add_nodes(self, coords) -> np.ndarray:
         """Append nodes [m], shape (n, 3); returns their global ids."""
-        x = np.asarray(coords, dtype=float)
+        try:
+            x = np.asarray(coords, dtype=float)
+        except (TypeError, ValueError):
+            raise ModelError("add_nodes: coordinates must be numbers, an array of shape (n, 3) [m]; got "
+                             f"{type(coords).__name__} that is not one.") from None
         if x.ndim != 2 or x.shape[1] != 3:
-            raise ModelError(f"add_nodes: coordinates must have shape (n, 3), got {x.shape}.")
+            raise ModelError(f"add_nodes: coordinates must have shape (n, 3), one row (x, y, z) per node [m], got "
+                             f"{x.shape}.")
         bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
         if bad.size:
-            raise ModelError(f"add_nodes: node(s) {(bad + self.node_count)[:8].tolist()} have NaN/Inf coordinates.")
+            raise ModelError(f"add_nodes: node(s) {(bad + self.node_count)[:8].tolist()} have NaN/Inf coordinates "
+                             f"(first: {x[bad[0]].tolist()}); give finite x, y, z [m] for every node.")
         first = self.node_count
         self._coords.append(x)
         return np.arange(first, first + x.shape[0])
@@ -277,28 +330,56 @@ class ModelBuilder:
         """
         etype = el.element_type(kind)
         name = name or f"block{len(self.blocks)}"
-        conn = np.asarray(connectivity)
+        try:
+            conn = np.asarray(connectivity)
+        except (TypeError, ValueError):
+            conn = np.asarray(None)
         if conn.ndim != 2 or conn.shape[1] != etype.node_count:
             raise ModelError(f"element block '{name}': {kind} connectivity must have shape (n, {etype.node_count}), "
-                             f"got {conn.shape}.")
+                             f"one row of {etype.node_count} node ids per element, got {conn.shape}.")
+        if conn.shape[0] == 0:
+            raise ModelError(f"element block '{name}': the connectivity holds no elements; give at least one or "
+                             "leave the block out.")
         if not np.issubdtype(conn.dtype, np.integer):
-            if not np.all(np.isfinite(conn)) or np.any(conn != np.round(conn)):
-                raise ModelError(f"element block '{name}': connectivity must hold integer node ids.")
+            if conn.dtype == bool or not np.issubdtype(conn.dtype, np.number):
+                kind_of = "strings" if conn.dtype.kind in "USO" else f"{conn.dtype} values"
+                raise ModelError(f"element block '{name}': connectivity must hold integer node ids, got {kind_of} "
+                                 f"such as {conn[0].tolist()!r}; give an int array.")
+            with np.errstate(invalid="ignore"):
+                bad = np.flatnonzero(~(np.isfinite(conn) & (conn == np.round(conn))).all(axis=1))
+            if bad.size:
+                first_id = sum(b.element_count for b in self.blocks)
+                raise ModelError(f"element block '{name}': connectivity must hold integer node ids, but element(s) "
+                                 f"{(bad + first_id)[:_LISTED].tolist()} hold {conn[bad[0]].tolist()}; give node ids "
+                                 "as integers (an int array).")
         conn = conn.astype(np.int64)
         if not isinstance(material, (Isotropic, Orthotropic)):
+            hint = (f" (for a library material use warpcrack.materials.material({material!r}))"
+                    if isinstance(material, str) else "")
+            got = "None" if material is None else type(material).__name__
             raise MaterialError(f"element block '{name}': material must be Isotropic or Orthotropic, got "
-                                f"{type(material).__name__}; every element needs a material.")
+                                f"{got}{hint}; every element needs a material.")
         if hourglass not in ("stiffness", "viscous"):
             raise ModelError(f"element block '{name}': hourglass = {hourglass!r}; use 'stiffness' or 'viscous'.")
         if hourglass_kappa is None:
             hourglass_kappa = 0.05 if hourglass == "stiffness" else 0.1
-        if not (np.isfinite(hourglass_kappa) and hourglass_kappa >= 0):
-            raise ModelError(f"element block '{name}': hourglass_kappa = {hourglass_kappa!r} must be ≥ 0.")
+        if not (_is_real(hourglass_kappa) and np.isfinite(hourglass_kappa) and hourglass_kappa >= 0):
+            raise ModelError(f"element block '{name}': hourglass_kappa = {hourglass_kappa!r} must be a finite number "
+                             "≥ 0 (0.05 by default for the stiffness form, 0.1 for the viscous form).")
         if orientation is not None:
-            R = np.asarray(orientation, dtype=float)
-            if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) <= 0:
-                raise MaterialError(f"element block '{name}': orientation must be a proper rotation (3×3, "
-                                    "orthonormal columns, det +1); build one with materials.orientation_matrix.")
+            try:
+                R = np.asarray(orientation, dtype=float)
+            except (TypeError, ValueError):
+                R = np.full(1, np.nan)
+            if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+                raise MaterialError(f"element block '{name}': orientation must be a finite 3×3 rotation matrix "
+                                    f"(columns = material axes 1, 2, 3), got {np.asarray(orientation).tolist()!r}; "
+                                    "build one with materials.orientation_matrix(axis1, axis2).")
+            error, det = float(np.abs(R.T @ R - np.eye(3)).max()), float(np.linalg.det(R))
+            if error > 1e-6 or det <= 0:
+                raise MaterialError(f"element block '{name}': orientation is not a rotation (|RᵀR − I| = {error:.3g}, "
+                                    f"det R = {det:.6g}; a rotation has orthonormal columns and det +1, a mirror "
+                                    "has det −1); build one with materials.orientation_matrix(axis1, axis2).")
             orientation = R
         first = sum(b.element_count for b in self.blocks)
         block = ElementBlock(name, etype.name, conn, material, orientation, hourglass, float(hourglass_kappa), first)
@@ -309,20 +390,40 @@ class ModelBuilder:
 
     def add_node_set(self, name: str, node_ids) -> None:
         """Name a set of nodes (e.g. ``clamp``, ``tip``)."""
-        ids = np.unique(np.asarray(node_ids, dtype=np.int64).ravel())
-        self.node_sets[str(name)] = ids
+        if not isinstance(name, str) or not name:
+            raise ModelError(f"add_node_set: name = {name!r}; give the set a non-empty string name.")
+        self.node_sets[name] = _node_ids(node_ids, f"node set '{name}'")
+
+    def add_node_twins(self, pairs) -> None:
+        """Declare node pairs that lie at the same place on purpose (the two sides of a crack), shape (t, 2).
+
+        ``finalize`` warns about coincident nodes that are neither declared here nor twins of a crack given to
+        ``add_crack_contact``: they are usually an unmerged mesh. ``Mesh.to_builder`` declares the twins of
+        ``split_crack`` by itself.
+        """
+        ids = np.asarray(pairs)
+        if ids.size == 0:
+            return
+        if ids.ndim != 2 or ids.shape[1] != 2 or not np.issubdtype(ids.dtype, np.integer):
+            raise ModelError(f"add_node_twins: give integer (node, twin) pairs of shape (t, 2), got {ids.shape} of "
+                             f"{ids.dtype}.")
+        self._twins.append(ids.astype(np.int64))
 
     # --- boundary conditions and loads --------------------------------------------------------------------
     def fix(self, nodes, dofs: str = "xyz") -> None:
         """Clamp dofs of a node set or id list (zero velocity and displacement)."""
-        self.prescribe_velocity(nodes, (0.0, 0.0, 0.0), dofs=dofs)
+        self._prescribe(nodes, (0.0, 0.0, 0.0), dofs, None, f"fix on {nodes!r}" if isinstance(nodes, str) else "fix")
 
     def prescribe_velocity(self, nodes, velocity, dofs: str = "xyz", amplitude: Amplitude | None = None) -> None:
         """Prescribe v(t) = amplitude(t) · velocity [m/s] on the given dofs."""
         where = f"prescribed velocity on {nodes!r}" if isinstance(nodes, str) else "prescribed velocity"
-        vel = np.asarray(velocity, dtype=float).reshape(3)
-        if not np.all(np.isfinite(vel)):
-            raise LoadError(f"{where}: velocity {velocity!r} is not finite.")
+        self._prescribe(nodes, velocity, dofs, amplitude, where)
+
+    def _prescribe(self, nodes, velocity, dofs, amplitude, where: str) -> None:
+        vel = _vector3(velocity, where, "velocity", "[m/s]")
+        if amplitude is not None and not isinstance(amplitude, Amplitude):
+            raise LoadError(f"{where}: amplitude must be an Amplitude (HalfSine, Step, Tabular, ...), got "
+                            f"{amplitude!r}.")
         self._bcs.append((nodes, _dof_mask(dofs, where), vel, amplitude, where))
 
     def add_nodal_load(self, nodes, force=None, *, total_force=None, amplitude: Amplitude | None = None) -> None:
@@ -338,9 +439,20 @@ class ModelBuilder:
         where = f"nodal load on {nodes!r}" if isinstance(nodes, str) else "nodal load"
         if (force is None) == (total_force is None):
             raise LoadError(f"{where}: give exactly one of force= (per node) or total_force= (resultant).")
-        value = np.asarray(force if force is not None else total_force, dtype=float)
+        key = "force" if force is not None else "total_force"
+        try:
+            value = np.asarray(force if force is not None else total_force, dtype=float)
+        except (TypeError, ValueError):
+            raise LoadError(f"{where}: {key} = {force if force is not None else total_force!r} is not numbers; give "
+                            "(Fx, Fy, Fz) [N].") from None
         if not np.all(np.isfinite(value)):
-            raise LoadError(f"{where}: force {value.tolist()!r} is not finite.")
+            raise LoadError(f"{where}: {key} {value.tolist()!r} is not finite; give real components in N.")
+        if total_force is not None and value.shape != (3,):
+            raise LoadError(f"{where}: total_force must have 3 components (Fx, Fy, Fz) [N], got shape {value.shape}; "
+                            "for one force per node use force= with shape (n, 3).")
+        if force is not None and value.shape != (3,) and (value.ndim != 2 or value.shape[1] != 3):
+            raise LoadError(f"{where}: force must have shape (3,) (the same on every node) or (n, 3) (one row per "
+                            f"node) [N], got {value.shape}.")
         if amplitude is not None and not isinstance(amplitude, Amplitude):
             raise LoadError(f"{where}: amplitude must be an Amplitude (HalfSine, Step, ...), got {amplitude!r}.")
         self._loads.append((nodes, value if force is not None else None, value if total_force is not None else None,
@@ -348,31 +460,35 @@ class ModelBuilder:
 
     def set_initial_velocity(self, velocity, nodes=None) -> None:
         """Initial velocity v_0 [m/s]: one vector (3,) or one per node (n, 3), for all nodes or a node set."""
-        vel = np.asarray(velocity, dtype=float)
+        try:
+            vel = np.asarray(velocity, dtype=float)
+        except (TypeError, ValueError):
+            raise LoadError(f"initial velocity {velocity!r} is not numbers; give (vx, vy, vz) [m/s].") from None
         if vel.shape != (3,) and (vel.ndim != 2 or vel.shape[1] != 3):
             raise LoadError(f"initial velocity must have shape (3,) or (n, 3), got {vel.shape}.")
         if not np.all(np.isfinite(vel)):
-            raise LoadError("initial velocity is not finite (NaN/Inf).")
+            raise LoadError(f"initial velocity{f' on {nodes!r}' if isinstance(nodes, str) else ''} is not finite "
+                            f"(NaN/Inf{f', e.g. {vel.tolist()}' if vel.size == 3 else ''}); give real components "
+                            "[m/s].")
         self._v0.append((nodes, vel))
 
     def set_gravity(self, g) -> None:
         """Gravitational acceleration [m/s²], e.g. (0, 0, −9.81)."""
-        g = np.asarray(g, dtype=float).reshape(3)
-        if not np.all(np.isfinite(g)):
-            raise LoadError(f"gravity {g.tolist()!r} is not finite.")
-        self.gravity = g
+        self.gravity = _vector3(g, "gravity", "acceleration", "[m/s²]")
 
     def set_rayleigh_damping(self, alpha: float = 0.0, beta: float = 0.0) -> None:
         """Rayleigh damping C = αM + βK (α [1/s], β [s]), DESIGN §1.6."""
         for key, val in (("alpha", alpha), ("beta", beta)):
-            if not (np.isfinite(val) and val >= 0):
-                raise ModelError(f"Rayleigh damping {key} = {val!r} must be finite and ≥ 0.")
+            if not (_is_real(val) and np.isfinite(val) and val >= 0):
+                raise ModelError(f"Rayleigh damping {key} = {val!r} must be a finite number ≥ 0 (α [1/s], β [s]); "
+                                 "negative damping feeds energy in and the run blows up. Use 0 for none.")
         self.alpha, self.beta = float(alpha), float(beta)
 
     def set_bulk_viscosity(self, b1: float) -> None:
         """Linear bulk viscosity p = b1 ρ c_d L_e ε̇_vol (ABAQUS/Explicit's b1; 0.06 there by default)."""
-        if not (np.isfinite(b1) and b1 >= 0):
-            raise ModelError(f"bulk viscosity b1 = {b1!r} must be finite and ≥ 0.")
+        if not (_is_real(b1) and np.isfinite(b1) and b1 >= 0):
+            raise ModelError(f"bulk viscosity b1 = {b1!r} must be a finite number ≥ 0 (ABAQUS/Explicit uses "
+                             "0.06); use 0 for none.")
         self.bulk_viscosity = float(b1)
 
     # --- contact ---------------------------------------------------------------------------------------------
@@ -393,9 +509,9 @@ class ModelBuilder:
         """Contact of the slave ``nodes`` against a fixed rigid plane (outward normal toward the nodes)."""
         from .contact import ContactSettings, RigidPlaneDefinition
 
-        p = np.asarray(point, dtype=float).reshape(3)
-        n = np.asarray(normal, dtype=float).reshape(3)
-        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(n)) and np.linalg.norm(n) > 0):
+        p = _vector3(point, f"rigid plane '{name}'", "point", "[m]", error=ModelError)
+        n = _vector3(normal, f"rigid plane '{name}'", "normal", "", error=ModelError)
+        if not np.linalg.norm(n) > 0:
             raise ModelError(f"rigid plane '{name}': point {point!r} and normal {normal!r} must be finite, the normal "
                              "non-zero.")
         self.contacts.append(RigidPlaneDefinition(nodes, p, n / np.linalg.norm(n), ContactSettings(**settings),
@@ -415,18 +531,31 @@ class ModelBuilder:
             c = b.connectivity
             if c.min() < 0 or c.max() >= n:
                 bad = np.flatnonzero((c < 0).any(1) | (c >= n).any(1))
+                ids = c[bad[0]]
                 raise ModelError(f"element block '{b.name}': element(s) {(bad + b.first_element)[:8].tolist()} "
-                                 f"reference node ids outside 0..{n - 1}.")
+                                 f"reference node ids outside 0..{n - 1} (element {bad[0] + b.first_element}: "
+                                 f"{ids[(ids < 0) | (ids >= n)].tolist()}); node ids count from 0 over all "
+                                 "add_nodes calls. Add the missing nodes or fix the connectivity.")
             srt = np.sort(c, axis=1)
             rep = np.flatnonzero((srt[:, 1:] == srt[:, :-1]).any(axis=1))
             if rep.size:
                 raise ModelError(f"element block '{b.name}': element(s) {(rep + b.first_element)[:8].tolist()} "
-                                 "use the same node twice (collapsed/degenerate element).")
+                                 f"use the same node twice (collapsed/degenerate element; element "
+                                 f"{rep[0] + b.first_element}: {c[rep[0]].tolist()}). Give every element "
+                                 f"{c.shape[1]} distinct nodes.")
             used[c.ravel()] = True
         unused = np.flatnonzero(~used)
         if unused.size:
+            shown = "; ".join(f"node {i} at {_xyz(coords[i])}" for i in unused[:3])
             raise ModelError(f"finalize: {unused.size} node(s) belong to no element (first ids "
-                             f"{unused[:8].tolist()}); they would have no mass. Remove them from the mesh.")
+                             f"{unused[:8].tolist()}; {shown}); they would have no mass. Remove them from the mesh "
+                             "(warpcrack.mesh.read_mesh drops such nodes) or add the elements that use them.")
+        for name, ids in self.node_sets.items():
+            if ids.size and (ids[0] < 0 or ids[-1] >= n):
+                bad = ids[(ids < 0) | (ids >= n)]
+                raise ModelError(f"node set '{name}' holds node ids outside 0..{n - 1}: {bad[:_LISTED].tolist()}; "
+                                 "a set must number the model's nodes from 0.")
+        twins = _check_crack_nodes(self.contacts, self._twins, n)
 
         model = Model()
         model.device = wp.get_device(device)
@@ -452,6 +581,8 @@ class ModelBuilder:
         model.stable_dt_elements = model.stable_dt
         model.contacts = list(self.contacts)
         _penalty_time_step(model, mass)
+        _warn_coincident_nodes(model, twins)
+        _warn_crack_overclosure(model)
 
         # boundary conditions
         mask = np.zeros(n, dtype=np.int32)
@@ -477,8 +608,11 @@ class ModelBuilder:
                 prior = ids[(mask[ids] & (1 << c)) != 0]
                 clash = prior[(bc_vel[prior, c] != vel[c]) | (bc_amp[prior] != k)]
                 if clash.size:
-                    raise ModelError(f"{where}: dof {'xyz'[c]} of {clash.size} node(s) (first {clash[:5].tolist()}) "
-                                     "is already prescribed with another value or amplitude.")
+                    raise ModelError(f"{where}: dof {'xyz'[c]} of {clash.size} node(s) (first {clash[:5].tolist()}, "
+                                     f"{_xyz(coords[clash[0]])}) is already prescribed with another value or "
+                                     f"amplitude (v_{'xyz'[c]} = {bc_vel[clash[0], c]:.6g} m/s there) by an earlier "
+                                     "fix()/prescribe_velocity(); a dof takes one prescription. Leave these dofs out "
+                                     "of one of them (dofs=) or split the node sets.")
                 bc_vel[ids, c] = vel[c]
             conflict = ids[(bc_amp[ids] >= 0) & (bc_amp[ids] != k) & (mask[ids] != 0)]
             if conflict.size and k != -1:
@@ -512,7 +646,8 @@ class ModelBuilder:
             if force is not None:
                 F = np.broadcast_to(force, (ids.size, 3)) if force.ndim == 1 else force
                 if F.shape != (ids.size, 3):
-                    raise LoadError(f"{where}: force has shape {force.shape}; give (3,) or ({ids.size}, 3).")
+                    raise LoadError(f"{where}: force has shape {force.shape}; give (3,) or ({ids.size}, 3), one "
+                                    f"row per node of the set ({ids.size} nodes).")
             else:
                 if total.shape != (3,):
                     raise LoadError(f"{where}: total_force must have 3 components, got shape {total.shape}.")
@@ -537,6 +672,159 @@ class ModelBuilder:
         log.info("model: %d nodes, %d elements, stable Δt %.4g s (%s)", n, model.element_count, model.stable_dt,
                  model.describe_element(model.critical_element))
         return model
+
+
+def _xyz(x) -> str:
+    return "(" + ", ".join(f"{v:.6g}" for v in np.asarray(x, dtype=float).ravel()) + ")"
+
+
+def _check_crack_nodes(contacts, declared, n) -> np.ndarray:
+    """The node pairs that coincide on purpose (declared twins and the twins of contact cracks), shape (t, 2);
+    refuses a crack whose node ids do not fit the model (a builder made from the mesh before the split)."""
+    from .contact import CrackContactDefinition
+
+    pairs = list(declared)
+    for c in contacts:
+        if not isinstance(c, CrackContactDefinition):
+            continue
+        crack = c.crack
+        ids = np.concatenate([np.ravel(crack.plus_faces), np.ravel(crack.minus_faces)]).astype(np.int64)
+        if ids.size and (ids.min() < 0 or ids.max() >= n):
+            raise ModelError(f"crack '{getattr(crack, 'name', 'crack')}': its faces use node ids up to {int(ids.max())}, but the model has "
+                             f"{n} nodes (0..{n - 1}). Build the model from the mesh that split_crack returned "
+                             "(new_mesh.to_builder()), not from the mesh before the split.")
+        if getattr(crack, "twins", None) is not None:
+            pairs.append(np.asarray(crack.twins, dtype=np.int64).reshape(-1, 2))
+    twins = np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=np.int64)
+    if twins.size and (twins.min() < 0 or twins.max() >= n):
+        raise ModelError(f"add_node_twins: pairs hold node ids outside 0..{n - 1}.")
+    return twins
+
+
+def _element_sizes(model) -> np.ndarray:
+    """Largest bounding-box extent of every element [m], shape (element_count,)."""
+    return np.concatenate([np.ptp(model.coords[b.connectivity], axis=1).max(axis=1) for b in model.blocks])
+
+
+def _warn_coincident_nodes(model, twins: np.ndarray) -> None:
+    """Warn about nodes at the same place that are not twins of a crack: almost always an unmerged mesh, whose
+    parts touch without being connected."""
+    from scipy.spatial import cKDTree
+
+    tol = _COINCIDENT * float(_element_sizes(model).min())
+    pairs = cKDTree(model.coords).query_pairs(tol, output_type="ndarray")
+    if pairs.size and twins.size:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        n = model.node_count
+        graph = coo_matrix((np.ones(twins.shape[0], dtype=np.int8), (twins[:, 0], twins[:, 1])), shape=(n, n))
+        _, label = connected_components(graph, directed=False)
+        pairs = pairs[label[pairs[:, 0]] != label[pairs[:, 1]]]
+    from .contact import CrackContactDefinition
+
+    for c in model.contacts:
+        if pairs.size and isinstance(c, CrackContactDefinition):
+            # nodes facing each other across the two faces of a contact crack coincide on purpose
+            plus, minus = np.zeros((2, model.node_count), dtype=bool)
+            plus[np.asarray(c.crack.plus_nodes, dtype=np.int64)] = True
+            minus[np.asarray(c.crack.minus_nodes, dtype=np.int64)] = True
+            a, b = pairs[:, 0], pairs[:, 1]
+            pairs = pairs[~((plus[a] & minus[b]) | (minus[a] & plus[b]))]
+    if pairs.size == 0:
+        return
+    pairs = pairs[np.lexsort(pairs.T[::-1])]
+    shown = "; ".join(f"nodes {a} and {b} at {_xyz(model.coords[a])}" for a, b in pairs[:4].tolist())
+    warnings.warn(f"finalize: {pairs.shape[0]} pair(s) of distinct nodes lie at the same place (within "
+                  f"{tol:.3g} m) and are not twins of a crack: {shown}. Elements on either side of such nodes are "
+                  "not connected (an unmerged mesh: the body falls apart there). Merge duplicate nodes in the mesher "
+                  "(gmsh: Coherence Mesh), or, if they are the two faces of a crack split beforehand, declare them "
+                  "with ModelBuilder.add_node_twins(pairs).", stacklevel=3)
+
+
+def _warn_crack_overclosure(model) -> None:
+    """Warn when the two faces of a contact crack interpenetrate in the initial mesh deeper than _OVERCLOSURE × the
+    face size: the contact removes such an overclosure over ``overclosure_steps`` increments, pushing the faces
+    apart, which is almost never what a mesh meant."""
+    from scipy.spatial import cKDTree
+
+    from .contact import CrackContactDefinition
+
+    X = model.coords
+    for c in model.contacts:
+        if not isinstance(c, CrackContactDefinition):
+            continue
+        crack = c.crack
+        slaves = np.setdiff1d(np.asarray(crack.minus_nodes), np.asarray(crack.front_nodes))
+        faces = np.asarray(crack.plus_faces)
+        if slaves.size == 0 or faces.size == 0:
+            continue
+        F = X[faces]
+        centre = F.mean(axis=1)
+        if faces.shape[1] == 4:
+            area = 0.5 * np.cross(F[:, 2] - F[:, 0], F[:, 3] - F[:, 1])
+        else:
+            area = 0.5 * np.cross(F[:, 1] - F[:, 0], F[:, 2] - F[:, 0])
+        size = np.sqrt(np.linalg.norm(area, axis=1))
+        normal = area / np.maximum(np.linalg.norm(area, axis=1), 1e-300)[:, None]  # outward of '+': toward '−'
+        _, f = cKDTree(centre).query(X[slaves])
+        d = centre[f] - X[slaves]
+        depth = np.einsum("ij,ij->i", d, normal[f])  # > 0: the '−' node lies beyond the '+' face (E5 sign)
+        lateral = np.linalg.norm(d - depth[:, None] * normal[f], axis=1)
+        rel = np.where(lateral <= size[f], depth / size[f], 0.0)
+        deep = np.flatnonzero(rel > _OVERCLOSURE)
+        if deep.size == 0:
+            continue
+        k = deep[np.argmax(rel[deep])]
+        node = int(slaves[k])
+        warnings.warn(f"crack '{getattr(crack, 'name', 'crack')}': its two faces overlap in the initial mesh by up to {depth[k]:.3g} m "
+                      f"({rel[k]:.3g} × the face size {size[f[k]]:.3g} m) at node {node} at {_xyz(X[node])}; "
+                      f"{deep.size} node(s) of its '−' face lie more than {_OVERCLOSURE:g} × the face size beyond "
+                      f"the '+' face. The contact removes this overclosure gradually, over overclosure_steps = "
+                      f"{c.settings.overclosure_steps} increments, which pushes the faces apart and puts energy in. "
+                      "Check the mesh: the faces of a pre-split crack should coincide or be apart, not "
+                      "interpenetrate.", stacklevel=3)
+
+
+def _check_element_geometry(b: ElementBlock, X: np.ndarray, model) -> None:
+    """Refuse elements with det J ≤ 0 (or negligibly small: flat or collapsed) at the centre or at any 2×2×2
+    Gauss point (tet4: the one constant Jacobian), naming the element, the point and what to do."""
+    extent = np.ptp(X, axis=1).max(axis=1)
+    if b.kind == "tet4":
+        points = np.zeros((1, 3))
+        det = np.linalg.det(X[:, 1:, :] - X[:, :1, :])[:, None]
+        tol = _DEGENERATE * extent**3
+    else:
+        points = np.vstack([np.zeros(3), el.GAUSS_2X2X2])
+        det = np.stack([np.linalg.det(np.einsum("Ii,nIj->nij", el._hex8_dshape(xi), X)) for xi in points], axis=1)
+        tol = _DEGENERATE * (0.5 * extent) ** 3
+    bad_at = ~(det > tol[:, None])
+    bad = np.flatnonzero(bad_at.any(axis=1))
+    if bad.size == 0:
+        return
+    k = bad[0]
+    e = b.first_element + k
+    where = f"element block '{b.name}' ({b.kind})"
+    ids = (b.first_element + bad)[:_LISTED].tolist()
+    if np.all(np.abs(det[k]) <= tol[k]):
+        what = (f"zero volume (det J = {det[k, 0]:.3g} m³: flat or collapsed, its nodes lie on a plane or a line)",
+                "Re-mesh there, or remove the element.")
+    elif b.kind == "tet4" or np.all(det[k] < 0):
+        what = (f"inverted (det J = {det[k, 0]:.3g} m³ < 0 throughout: its node order is mirrored or it is turned "
+                "inside out)", "Fix the node order (VTK: hexahedron bottom face 0-1-2-3 counter-clockwise seen from "
+                "the top face 4-5-6-7; tetra 0-1-2 counter-clockwise seen from 3) or the mesh.")
+    else:
+        j = int(np.flatnonzero(bad_at[k])[0])
+        corner = int(np.argmax(el.HEX8_XI @ points[j]))
+        node = int(b.connectivity[k, corner])
+        state = "valid" if det[k, 0] > tol[k] else "not valid either"
+        what = (f"too distorted: det J = {det[k, j]:.3g} m³ at the Gauss point (ξ, η, ζ) = "
+                f"{_xyz(np.round(points[j], 3))} next to its node {corner} ({model.describe_node(node)}), though it "
+                f"is {state} at its centre (det J = {det[k, 0]:.3g} m³); {int(bad_at[k].sum())} of its "
+                f"{points.shape[0]} integration points (centre included) are non-positive",
+                "Improve the mesh there (move that node, split the element, or re-mesh).")
+    raise el.ElementError(f"{where}: non-positive Jacobian in element {e}, which is {what[0]}; {bad.size} "
+                          f"element(s) like this, first ids {ids}; {model.describe_element(e)}. {what[1]}")
 
 
 def _penalty_time_step(model, mass) -> None:
@@ -581,6 +869,7 @@ def _prepare_block(b: ElementBlock, coords: np.ndarray, model: Model):
         c_d = mat.dilatational_wave_speed()
     b.D = D
     X = coords[b.connectivity]
+    _check_element_geometry(b, X, model)
     ids = np.arange(b.first_element, b.first_element + b.element_count)
     where = f"element block '{b.name}' ({b.kind})"
     first, inverse = _dedupe_shapes(X)
@@ -640,7 +929,7 @@ def _upload_model(model, blocks, mass, mask, bc_vel, bc_amp, v0):
             d["shape_D"] = wp.array(np.broadcast_to(b.D.astype(f32), (S, 6, 6)).copy(), dtype=mat66)
             d["shape_bulk"] = wp.array(bulk.astype(f32), dtype=wp.float32)
         else:
-            d["shape_K"] = wp.array(b.shape_K.astype(f32), dtype=wp.float32)
+            d["shape_K"] = wp.array(b.shape_K, dtype=wp.float64)
             d["shape_bulk"] = wp.array((bulk * s["V"]).astype(f32), dtype=wp.float32)
         b.device_arrays = d
         del b._shape_data

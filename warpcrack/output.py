@@ -18,7 +18,7 @@ from .kernels.energy import (E_HOURGLASS, E_KINETIC, E_KINETIC_NODAL, E_STRAIN, 
 from .kernels.output import gather_nodal_history
 
 __all__ = ["HistoryRecorder", "EnergyRecorder", "EnergyRecord", "energy_record", "ContactRecorder", "FieldWriter",
-           "truncate_csv"]
+           "truncate_csv", "history_header"]
 
 
 def truncate_csv(path: str, t_end: float, header_lines: int = 2) -> int:
@@ -35,6 +35,19 @@ def truncate_csv(path: str, t_end: float, header_lines: int = 2) -> int:
         fh.writelines(head + kept)
     os.replace(tmp, path)
     return len(kept)
+
+
+def history_header(sets, node_ids=None) -> str:
+    """The two header lines of history.csv: a comment with the units, then the column names
+    ``t_s,<set>_<q><c>_<unit>,...`` (q in u, v, a; c in x, y, z) and per-node ``n<id>_<q><c>`` if asked."""
+    cols = ["t_s"]
+    for s in sets:
+        for q, unit in _QUANTITIES:
+            cols += [f"{s}_{q}{c}_{unit.replace('/', 'per').replace('^', '')}" for c in "xyz"]
+    for nid in node_ids if node_ids is not None else ():
+        for q, _ in _QUANTITIES:
+            cols += [f"n{nid}_{q}{c}" for c in "xyz"]
+    return "# warpcrack nodal history: set means; units t [s], u [m], v [m/s], a [m/s^2]\n" + ",".join(cols) + "\n"
 
 
 def _open_output(path: str, append: bool, header: str):
@@ -180,16 +193,7 @@ class HistoryRecorder:
         self.path = path
         self._file = None
         if path:
-            cols = ["t_s"]
-            for s in self.sets:
-                for q, unit in _QUANTITIES:
-                    cols += [f"{s}_{q}{c}_{unit.replace('/', 'per').replace('^', '')}" for c in "xyz"]
-            if per_node:
-                for nid in self.node_ids:
-                    for q, unit in _QUANTITIES:
-                        cols += [f"n{nid}_{q}{c}" for c in "xyz"]
-            self._file = _open_output(path, append, "# warpcrack nodal history: set means; units t [s], u [m], "
-                                                    "v [m/s], a [m/s^2]\n" + ",".join(cols) + "\n")
+            self._file = _open_output(path, append, history_header(self.sets, self.node_ids if per_node else None))
 
     def sample(self, state, time_s: float) -> None:
         """Gather (u_n, v_n, a_n) of the history nodes after the update of step n."""

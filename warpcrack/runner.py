@@ -119,6 +119,8 @@ def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | N
     out = d.get("output", {})
     t = d["time"]
     history_sets = out.get("history_sets") or [s for s in DEFAULT_HISTORY_SETS if s in model.node_sets]
+    if t.get("solver", "explicit") == "implicit":
+        return _run_implicit(scene, built, out_dir, history_sets, progress, restart)
     sim = Simulation(model, dt=t.get("dt"), safety=t.get("safety", 0.9), output_dir=out_dir,
                      history_sets=history_sets, history_interval=out.get("history_interval"),
                      field_interval=out.get("field_interval") or None, energy_interval=out.get("energy_interval"),
@@ -136,6 +138,7 @@ def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | N
     b, k = model.element_block(model.critical_element)
     summary = {
         "scene": scene.name,
+        "solver": "explicit",
         "steps": sim.step_count,
         "restarted": restart,
         "dt_s": result.dt,
@@ -158,5 +161,36 @@ def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | N
     summary_path = os.path.join(out_dir, "summary.json")
     summary["files"] = sorted(set(files + ["summary.json"]))
     with open(summary_path, "w") as fh:
+        json.dump(summary, fh, indent=2)
+    return summary
+
+
+def _run_implicit(scene, built, out_dir, history_sets, progress, restart) -> dict:
+    """[time] solver = "implicit": Newmark + Lagrange multipliers on the same model, the same outputs."""
+    from .implicit import ImplicitSimulation
+
+    if restart:
+        raise ValueError("restart is for the explicit solver; the implicit comparison runs are short, rerun them.")
+    d = scene.data
+    t, out = d["time"], d.get("output", {})
+    model = built.model
+    sim = ImplicitSimulation(model, dt=t.get("dt"), output_dir=out_dir, history_sets=history_sets,
+                             history_interval=out.get("history_interval"), energy_interval=out.get("energy_interval"),
+                             progress=progress)
+    result = sim.run(t_end=t["end"])
+    history = read_history(os.path.join(out_dir, "history.csv"), history_sets)
+    png = _plot_history_spectra(os.path.join(out_dir, "spectrum.png"), history, scene.name)
+    files = [os.path.relpath(p, out_dir) for p in result.files] + ["scene.toml", "scene_resolved.json"]
+    summary = {
+        "scene": scene.name, "solver": "implicit", "steps": result.steps, "dt_s": result.dt, "t_end_s": result.time,
+        "wall_s": round(result.wall_s, 3), "steps_per_s": round(result.steps_per_second, 1),
+        "energy_balance_error": result.energy_balance_error, "max_penetration_m": result.max_penetration,
+        "peaks_hz": history_peaks(history),
+        "model": {"nodes": model.node_count, "elements": model.element_count, "mass_kg": model.total_mass()},
+        "contact": {"method": "lagrange" if built.crack is not None else "off", **result.contact_stats},
+        "device": "cpu (scipy.sparse)", "date": datetime.datetime.now().isoformat(timespec="seconds"),
+    }
+    summary["files"] = sorted(set(files + ([os.path.relpath(png, out_dir)] if png else []) + ["summary.json"]))
+    with open(os.path.join(out_dir, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
     return summary

@@ -17,7 +17,8 @@ README.md for the full reference and ``examples/scenes/`` for complete files::
     [body]       gravity = [gx, gy, gz]
     [contact]    method = "kinematic" | "penalty" | "off", mu, weighting, penalty, skin, tolerance, max_iterations
     [damping]    alpha, beta, bulk_viscosity
-    [time]       end, dt, safety
+    [time]       end, dt, safety, solver = "explicit" (default) | "implicit" (Newmark + Lagrange multipliers,
+                 the comparison method; dt defaults to 10 × the explicit stable step)
     [output]     history_sets, history_interval, field_interval, energy_interval, check_interval,
                  checkpoint_interval (default: a tenth of the run)
     [run]        device
@@ -116,7 +117,8 @@ SCHEMA = {
                 "max_iterations": (int, False, _positive), "friction_iterations": (int, False, _positive)},
     "damping": {"alpha": (float, False, _nonneg), "beta": (float, False, _nonneg),
                 "bulk_viscosity": (float, False, _nonneg)},
-    "time": {"end": (float, True, _positive), "dt": (float, False, _positive), "safety": (float, False, _unit_interval)},
+    "time": {"end": (float, True, _positive), "dt": (float, False, _positive), "safety": (float, False, _unit_interval),
+             "solver": (str, False, ("explicit", "implicit"))},
     "output": {"history_sets": ("strlist", False, None), "history_interval": (float, False, _positive),
                "field_interval": (float, False, _nonneg), "energy_interval": (float, False, _positive),
                "check_interval": (int, False, _positive), "checkpoint_interval": (float, False, _positive)},
