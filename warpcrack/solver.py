@@ -456,7 +456,20 @@ class Simulation:
             msg += f" Outputs up to this point are in {self.output_dir}."
         raise DivergenceError(msg)
 
+    HOURGLASS_WARNING_SHARE = 0.1  # ABAQUS's rule of thumb: artificial energy above ~5–10 % of ALLIE is suspect
+
+    def _warn_hourglass(self) -> None:
+        e = self.energy.as_arrays()
+        if not e["hourglass_J"].size:
+            return
+        stored = np.max(e["internal_J"] + e["hourglass_J"])
+        share = float(np.max(e["hourglass_J"]) / stored) if stored > 0 else 0.0
+        if share > self.HOURGLASS_WARNING_SHARE:
+            log.warning("hourglass energy reached %.0f %% of the internal energy: the hex8r mesh is too coarse for "
+                        "this deformation (use ≥ 4 elements through a bending layer, or hex8i).", 100 * share)
+
     def _result(self, steps: int, wall: float) -> RunResult:
+        self._warn_hourglass()
         files = [p for p in (self.history.path, self.energy.path, self.contact.path if self.contact else None) if p]
         if self.fields is not None:
             files += self.fields.files
