@@ -61,8 +61,8 @@ def test_random_invalid_values_give_scene_errors(key, bad):
     except SceneError as exc:
         assert "bad.toml" in str(exc)
         return
-    # some replacements are valid (e.g. mu = 0, elements = ... no); then the model must be sound
-    assert bad in ("0", "-0.0") and name in ("mu",)
+    # a zero is valid for a few keys (no friction; a delamination that starts at the clamp)
+    assert bad in ("0", "-0.0") and name in ("mu", "start")
 
 
 @settings(**SMALL)

@@ -778,7 +778,8 @@ def split_crack(mesh: Mesh, region, name: str = "crack", allow_separation: bool 
     node_sets[set_names[1]] = minus_nodes
     node_sets[set_names[2]] = front_nodes
     new_mesh = Mesh(new_points, mesh.cell_type, new_cells, mesh.cell_layer.copy(), list(mesh.layer_names),
-                    node_sets, {s: ids.copy() for s, ids in mesh.element_sets.items()}, dict(mesh.layer_materials))
+                    node_sets, {s: ids.copy() for s, ids in mesh.element_sets.items()}, dict(mesh.layer_materials),
+                    twins=np.concatenate([mesh.twins, twins]))
     crack = Crack(name=name, normal=np.asarray(normal, dtype=float), cell_type=FACE_CELL_TYPE[mesh.cell_type],
                   plus_faces=plus_faces, minus_faces=minus_faces, plus_face_elements=plus_elements,
                   minus_face_elements=minus_elements, plus_face_local=plus_local, minus_face_local=minus_local,

@@ -18,7 +18,14 @@ class LoadError(ValueError):
 
 
 def _finite(name, value):
-    if not np.all(np.isfinite(np.asarray(value, dtype=float))):
+    try:
+        if isinstance(value, (str, bytes)) or any(isinstance(v, (str, bytes)) for v in np.ravel(value)):
+            raise TypeError
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise LoadError(f"{name} = {value!r} is not a number or an array of numbers; give real numbers in SI "
+                        "units (floats, not strings).") from None
+    if not np.all(np.isfinite(array)):
         raise LoadError(f"{name} = {value!r} is not finite; give real numbers in SI units.")
 
 
@@ -74,7 +81,8 @@ class HalfSine(Amplitude):
     kind = 2
 
     def __post_init__(self):
-        _finite("HalfSine", (self.duration, self.t0))
+        _finite("HalfSine.duration", self.duration)
+        _finite("HalfSine.t0", self.t0)
         if self.duration <= 0:
             raise LoadError(f"HalfSine.duration = {self.duration!r} must be > 0 s.")
 
@@ -95,7 +103,8 @@ class Triangle(Amplitude):
     kind = 3
 
     def __post_init__(self):
-        _finite("Triangle", (self.duration, self.t0))
+        _finite("Triangle.duration", self.duration)
+        _finite("Triangle.t0", self.t0)
         if self.duration <= 0:
             raise LoadError(f"Triangle.duration = {self.duration!r} must be > 0 s.")
 
@@ -116,7 +125,8 @@ class SmoothStep(Amplitude):
     kind = 4
 
     def __post_init__(self):
-        _finite("SmoothStep", (self.t0, self.t1))
+        _finite("SmoothStep.t0", self.t0)
+        _finite("SmoothStep.t1", self.t1)
         if not self.t1 > self.t0:
             raise LoadError(f"SmoothStep needs t1 > t0, got t0={self.t0!r}, t1={self.t1!r}.")
 
@@ -137,14 +147,17 @@ class Tabular(Amplitude):
     kind = 5
 
     def __post_init__(self):
+        _finite("Tabular.times", self.times)
+        _finite("Tabular.values", self.values)
         t = np.asarray(self.times, dtype=float)
         v = np.asarray(self.values, dtype=float)
         if t.ndim != 1 or t.shape != v.shape or t.size < 1:
             raise LoadError(f"Tabular needs two 1-D sequences of equal length ≥ 1, got {t.shape} and {v.shape}.")
-        _finite("Tabular.times", t)
-        _finite("Tabular.values", v)
         if np.any(np.diff(t) <= 0):
-            raise LoadError("Tabular.times must be strictly increasing.")
+            k = int(np.flatnonzero(np.diff(t) <= 0)[0])
+            raise LoadError(f"Tabular.times must be strictly increasing, but times[{k}] = {float(t[k])!r} s is "
+                            f"followed by times[{k + 1}] = {float(t[k + 1])!r} s; sort the points by time and drop "
+                            "repeated times (a jump needs two distinct times, e.g. t and t + 1e-9 s).")
         object.__setattr__(self, "times", tuple(t.tolist()))
         object.__setattr__(self, "values", tuple(v.tolist()))
 

@@ -18,8 +18,20 @@ class MaterialError(ValueError):
     """Invalid material constants (not positive definite, ν out of range, ρ ≤ 0, non-finite)."""
 
 
+def _real(where: str, key: str, value) -> float:
+    """``value`` as a float, with a MaterialError (not a numpy TypeError) for what is not a real number."""
+    if not isinstance(value, (str, bytes, bool, np.bool_)):
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            pass
+    raise MaterialError(f"{where}: {key} = {value!r} is not a number; give a real value in SI units (a float, "
+                        "not a string).")
+
+
 def _check_finite_positive(name: str, where: str, **values: float) -> None:
     for key, value in values.items():
+        value = _real(where, key, value)
         if not np.isfinite(value):
             raise MaterialError(f"{where}: {key} = {value!r} is not a finite number; give a real value in SI units.")
         if value <= 0.0:
@@ -45,7 +57,7 @@ class Isotropic:
     def __post_init__(self):
         where = f"material '{self.name}'"
         _check_finite_positive(self.name, where, E=self.E, rho=self.rho)
-        if not np.isfinite(self.nu) or not (-1.0 < self.nu < 0.5):
+        if not np.isfinite(_real(where, "nu", self.nu)) or not (-1.0 < self.nu < 0.5):
             raise MaterialError(
                 f"{where}: Poisson's ratio nu = {self.nu!r} is outside (-1, 0.5); an isotropic solid is only "
                 "positive definite there (0.5 is incompressible and cannot be run explicitly)."
@@ -112,8 +124,9 @@ class Orthotropic:
             rho=self.rho,
         )
         for key in ("nu12", "nu13", "nu23"):
-            if not np.isfinite(getattr(self, key)):
-                raise MaterialError(f"{where}: {key} is not a finite number.")
+            if not np.isfinite(_real(where, key, getattr(self, key))):
+                raise MaterialError(f"{where}: {key} = {getattr(self, key)!r} is not a finite number; give the major "
+                                    "Poisson's ratio ν_ij = −ε_j/ε_i under uniaxial σ_i.")
         eig = np.linalg.eigvalsh(self.compliance_matrix())
         if eig.min() <= 1e-12 * eig.max():
             raise MaterialError(

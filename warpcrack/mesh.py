@@ -115,6 +115,9 @@ class Mesh:
         node_sets: Named node sets, name → sorted node ids.
         element_sets: Named element sets, name → sorted element ids.
         layer_materials: Materials by layer name, from the ``Layer`` objects (used by ``to_builder``).
+        twins: (node, twin) pairs of nodes that coincide on purpose, the two sides of a crack made by
+            ``warpcrack.crack.split_crack``, shape (t, 2), int64; ``to_builder`` declares them so that the model
+            does not report them as unmerged duplicates.
     """
 
     points: np.ndarray
@@ -125,6 +128,7 @@ class Mesh:
     node_sets: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
     element_sets: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
     layer_materials: dict[str, object] = dataclasses.field(default_factory=dict)
+    twins: np.ndarray | None = None
 
     def __post_init__(self):
         if self.cell_type not in CELL_NODE_COUNT:
@@ -132,11 +136,28 @@ class Mesh:
         self.points = np.asarray(self.points, dtype=np.float64)
         if self.points.ndim != 2 or self.points.shape[1] != 3:
             raise MeshError(f"mesh: points must have shape (n, 3), got {self.points.shape}.")
+        bad = np.flatnonzero(~np.isfinite(self.points).all(axis=1))
+        if bad.size:
+            raise MeshError(f"mesh: node(s) {bad[:8].tolist()} have NaN/Inf coordinates (first: "
+                            f"{self.points[bad[0]].tolist()}); every node needs finite x, y, z [m]. Check the mesh "
+                            "file or the code that made the points.")
         k = CELL_NODE_COUNT[self.cell_type]
-        self.cells = np.asarray(self.cells, dtype=np.int64).reshape(-1, k)
+        cells = np.asarray(self.cells)
+        if cells.size and not np.issubdtype(cells.dtype, np.integer):
+            with np.errstate(invalid="ignore"):
+                integral = np.issubdtype(cells.dtype, np.number) and np.all(np.isfinite(cells)) and \
+                    np.all(cells == np.round(cells))
+            if not integral:
+                raise MeshError(f"mesh: cells must hold integer node ids, got {cells.dtype} values such as "
+                                f"{cells.ravel()[:k].tolist()}.")
+        self.cells = cells.astype(np.int64).reshape(-1, k)
         n, m = self.node_count, self.element_count
         if m and (self.cells.min() < 0 or self.cells.max() >= n):
-            raise MeshError(f"mesh: cells reference node ids outside 0..{n - 1}.")
+            bad = np.flatnonzero(((self.cells < 0) | (self.cells >= n)).any(axis=1))
+            ids = self.cells[bad[0]]
+            raise MeshError(f"mesh: element(s) {bad[:8].tolist()} reference node ids outside 0..{n - 1} (element "
+                            f"{bad[0]}: {ids[(ids < 0) | (ids >= n)].tolist()}); the cells must number the given "
+                            "points from 0.")
         self.cell_layer = np.asarray(self.cell_layer, dtype=np.int64).reshape(-1)
         self.layer_names = [str(s) for s in self.layer_names]
         if self.cell_layer.shape != (m,):
@@ -148,6 +169,11 @@ class Mesh:
             raise MeshError(f"mesh: layer names {self.layer_names} repeat; give every layer its own name.")
         self.node_sets = {str(s): _id_set(ids, n, f"node set '{s}'") for s, ids in self.node_sets.items()}
         self.element_sets = {str(s): _id_set(ids, m, f"element set '{s}'") for s, ids in self.element_sets.items()}
+        twins = np.zeros((0, 2), dtype=np.int64) if self.twins is None else np.asarray(self.twins, dtype=np.int64)
+        twins = twins.reshape(-1, 2)
+        if twins.size and (twins.min() < 0 or twins.max() >= n):
+            raise MeshError(f"mesh: twins hold node ids outside 0..{n - 1}.")
+        self.twins = twins
 
     @property
     def node_count(self) -> int:
@@ -191,6 +217,8 @@ class Mesh:
 
         builder = ModelBuilder()
         builder.add_nodes(self.points)
+        if self.twins.size:
+            builder.add_node_twins(self.twins)
         order = []
         for k, name in enumerate(self.layer_names):
             ids = np.flatnonzero(self.cell_layer == k)
@@ -569,6 +597,16 @@ def from_meshio(data, where: str = "from_meshio") -> Mesh:
     def volume_cell_data(key):
         return np.concatenate([np.asarray(data.cell_data[key][i]).reshape(-1) for i in volume])
 
+    used = np.unique(raw_cells)
+    if used.size and (used[0] < 0 or used[-1] >= points.shape[0]):
+        raise MeshError(f"{where}: volume cells reference point ids outside 0..{points.shape[0] - 1} (e.g. "
+                        f"{int(used[-1]) if used[-1] >= points.shape[0] else int(used[0])}); the file is "
+                        "inconsistent: re-export it.")
+    bad = used[~np.isfinite(points[used]).all(axis=1)]
+    if bad.size:
+        raise MeshError(f"{where}: point(s) {bad[:8].tolist()} (0-based, in file order) have NaN/Inf coordinates "
+                        f"(first: {points[bad[0]].tolist()}); every node of a volume cell needs finite x, y, z. Fix "
+                        "the file or the program that wrote it.")
     points, cells, old_ids = _compact(points, raw_cells)
     cells = _orient(points, cell_type, cells, where)
     cell_layer, layer_names = _layers(data, volume_cell_data, where)

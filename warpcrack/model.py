@@ -55,9 +55,10 @@ def _vector3(value, where: str, key: str, unit: str, error=LoadError) -> np.ndar
         v = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise error(f"{where}: {key} = {value!r} is not numbers; give three components {unit}.") from None
-    if v.shape != (3,):
+    if v.size != 3:
         raise error(f"{where}: {key} must have 3 components (x, y, z) {unit}, got {v.tolist()!r} of shape "
                     f"{v.shape}.")
+    v = v.reshape(3)
     if not np.all(np.isfinite(v)):
         raise error(f"{where}: {key} {v.tolist()!r} is not finite; give real components {unit}.")
     return v
@@ -237,8 +238,8 @@ def _node_ids(value, where: str) -> np.ndarray:
             np.all(raw == np.round(raw))
         if not integral:
             shown = np.ravel(raw)[:_LISTED].tolist() if raw.dtype != object else value
-            raise ModelError(f"{where}: node ids must be integers, got {shown!r}; give a node set name or integer "
-                             "node ids.")
+            raise ModelError(f"{where}: node ids must be integers in a list or array, got {shown!r}; give a node set "
+                             "name or integer node ids.")
     return np.unique(raw.astype(np.int64).ravel())
 
 
@@ -302,8 +303,8 @@ class ModelBuilder:
         try:
             x = np.asarray(coords, dtype=float)
         except (TypeError, ValueError):
-            raise ModelError("add_nodes: coordinates must be numbers, an array of shape (n, 3) [m]; got "
-                             f"{type(coords).__name__} that is not one.") from None
+            raise ModelError("add_nodes: coordinates must be an (n, 3) array of numbers [m]; the given "
+                             f"{type(coords).__name__} could not be read as one.") from None
         if x.ndim != 2 or x.shape[1] != 3:
             raise ModelError(f"add_nodes: coordinates must have shape (n, 3), one row (x, y, z) per node [m], got "
                              f"{x.shape}.")
@@ -361,6 +362,7 @@ class ModelBuilder:
                                 f"{got}{hint}; every element needs a material.")
         if hourglass not in ("stiffness", "viscous"):
             raise ModelError(f"element block '{name}': hourglass = {hourglass!r}; use 'stiffness' or 'viscous'.")
+        hourglass_kappa_given = hourglass_kappa is not None
         if hourglass_kappa is None:
             hourglass_kappa = 0.05 if hourglass == "stiffness" else 0.1
         if not (_is_real(hourglass_kappa) and np.isfinite(hourglass_kappa) and hourglass_kappa >= 0):
@@ -377,10 +379,19 @@ class ModelBuilder:
                                     "build one with materials.orientation_matrix(axis1, axis2).")
             error, det = float(np.abs(R.T @ R - np.eye(3)).max()), float(np.linalg.det(R))
             if error > 1e-6 or det <= 0:
-                raise MaterialError(f"element block '{name}': orientation is not a rotation (|RᵀR − I| = {error:.3g}, "
-                                    f"det R = {det:.6g}; a rotation has orthonormal columns and det +1, a mirror "
-                                    "has det −1); build one with materials.orientation_matrix(axis1, axis2).")
+                raise MaterialError(f"element block '{name}': orientation is not a rotation (|RᵀR − I| = "
+                                    f"{error:.3g}, det R = {det:.6g}; a rotation has orthonormal columns and det +1, "
+                                    "a mirror has det −1); build one with materials.orientation_matrix(axis1, "
+                                    "axis2).")
             orientation = R
+            if isinstance(material, Isotropic):
+                warnings.warn(f"element block '{name}': an orientation has no effect on the isotropic material "
+                              f"'{material.name}'; it is ignored. Leave it out, or give the block its orthotropic "
+                              "material.", stacklevel=2)
+        if etype.name != "hex8r" and (hourglass != "stiffness" or hourglass_kappa_given):
+            warnings.warn(f"element block '{name}': hourglass control applies to hex8r only; hourglass = "
+                          f"{hourglass!r}, hourglass_kappa = {hourglass_kappa!r} are ignored for {etype.name}.",
+                          stacklevel=2)
         first = sum(b.element_count for b in self.blocks)
         block = ElementBlock(name, etype.name, conn, material, orientation, hourglass, float(hourglass_kappa), first)
         self.blocks.append(block)
@@ -690,9 +701,10 @@ def _check_crack_nodes(contacts, declared, n) -> np.ndarray:
         crack = c.crack
         ids = np.concatenate([np.ravel(crack.plus_faces), np.ravel(crack.minus_faces)]).astype(np.int64)
         if ids.size and (ids.min() < 0 or ids.max() >= n):
-            raise ModelError(f"crack '{getattr(crack, 'name', 'crack')}': its faces use node ids up to {int(ids.max())}, but the model has "
-                             f"{n} nodes (0..{n - 1}). Build the model from the mesh that split_crack returned "
-                             "(new_mesh.to_builder()), not from the mesh before the split.")
+            raise ModelError(f"crack '{getattr(crack, 'name', 'crack')}': its faces use node ids up to "
+                             f"{int(ids.max())}, but the model has {n} nodes (0..{n - 1}). Build the model from the "
+                             "mesh that split_crack returned (new_mesh.to_builder()), not from the mesh before the "
+                             "split.")
         if getattr(crack, "twins", None) is not None:
             pairs.append(np.asarray(crack.twins, dtype=np.int64).reshape(-1, 2))
     twins = np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=np.int64)
@@ -702,8 +714,14 @@ def _check_crack_nodes(contacts, declared, n) -> np.ndarray:
 
 
 def _element_sizes(model) -> np.ndarray:
-    """Largest bounding-box extent of every element [m], shape (element_count,)."""
-    return np.concatenate([np.ptp(model.coords[b.connectivity], axis=1).max(axis=1) for b in model.blocks])
+    """Longest of the three edges at node 0 of every element [m], shape (element_count,): a length scale that
+    needs no gather of all the element coordinates."""
+    sizes = []
+    for b in model.blocks:
+        x0 = model.coords[b.connectivity[:, 0]]
+        edges = (1, 2, 3) if b.kind == "tet4" else (1, 3, 4)
+        sizes.append(np.max([np.linalg.norm(model.coords[b.connectivity[:, i]] - x0, axis=1) for i in edges], axis=0))
+    return np.concatenate(sizes)
 
 
 def _warn_coincident_nodes(model, twins: np.ndarray) -> None:
@@ -777,8 +795,9 @@ def _warn_crack_overclosure(model) -> None:
             continue
         k = deep[np.argmax(rel[deep])]
         node = int(slaves[k])
-        warnings.warn(f"crack '{getattr(crack, 'name', 'crack')}': its two faces overlap in the initial mesh by up to {depth[k]:.3g} m "
-                      f"({rel[k]:.3g} × the face size {size[f[k]]:.3g} m) at node {node} at {_xyz(X[node])}; "
+        warnings.warn(f"crack '{getattr(crack, 'name', 'crack')}': its two faces overlap in the initial mesh by up "
+                      f"to {depth[k]:.3g} m ({rel[k]:.3g} × the face size {size[f[k]]:.3g} m) at node {node} at "
+                      f"{_xyz(X[node])}; "
                       f"{deep.size} node(s) of its '−' face lie more than {_OVERCLOSURE:g} × the face size beyond "
                       f"the '+' face. The contact removes this overclosure gradually, over overclosure_steps = "
                       f"{c.settings.overclosure_steps} increments, which pushes the faces apart and puts energy in. "
@@ -786,42 +805,48 @@ def _warn_crack_overclosure(model) -> None:
                       "interpenetrate.", stacklevel=3)
 
 
-def _check_element_geometry(b: ElementBlock, X: np.ndarray, model) -> None:
+def _check_element_geometry(b: ElementBlock, Xs: np.ndarray, inverse: np.ndarray, model) -> None:
     """Refuse elements with det J ≤ 0 (or negligibly small: flat or collapsed) at the centre or at any 2×2×2
-    Gauss point (tet4: the one constant Jacobian), naming the element, the point and what to do."""
-    extent = np.ptp(X, axis=1).max(axis=1)
+    Gauss point (tet4: the one constant Jacobian), naming the element, the point and what to do.
+
+    Checked per distinct shape (``Xs``, shape (S, k, 3); ``inverse`` gives each element's shape): the first element
+    of a shape is its representative, so the element named has exactly the det J quoted.
+    """
+    extent = np.ptp(Xs, axis=1).max(axis=1)
     if b.kind == "tet4":
         points = np.zeros((1, 3))
-        det = np.linalg.det(X[:, 1:, :] - X[:, :1, :])[:, None]
+        det = np.linalg.det(Xs[:, 1:, :] - Xs[:, :1, :])[:, None]
         tol = _DEGENERATE * extent**3
     else:
         points = np.vstack([np.zeros(3), el.GAUSS_2X2X2])
-        det = np.stack([np.linalg.det(np.einsum("Ii,nIj->nij", el._hex8_dshape(xi), X)) for xi in points], axis=1)
+        det = np.stack([np.linalg.det(np.matmul(el._hex8_dshape(xi).T, Xs)) for xi in points], axis=1)
         tol = _DEGENERATE * (0.5 * extent) ** 3
     bad_at = ~(det > tol[:, None])
-    bad = np.flatnonzero(bad_at.any(axis=1))
-    if bad.size == 0:
+    bad_shape = bad_at.any(axis=1)
+    if not bad_shape.any():
         return
+    bad = np.flatnonzero(bad_shape[inverse])
     k = bad[0]
     e = b.first_element + k
+    d, t, at = det[inverse[k]], tol[inverse[k]], bad_at[inverse[k]]
     where = f"element block '{b.name}' ({b.kind})"
     ids = (b.first_element + bad)[:_LISTED].tolist()
-    if np.all(np.abs(det[k]) <= tol[k]):
-        what = (f"zero volume (det J = {det[k, 0]:.3g} m³: flat or collapsed, its nodes lie on a plane or a line)",
+    if np.all(np.abs(d) <= t):
+        what = (f"flat or collapsed (zero volume, det J = {d[0]:.3g} m³: its nodes lie on a plane or a line)",
                 "Re-mesh there, or remove the element.")
-    elif b.kind == "tet4" or np.all(det[k] < 0):
-        what = (f"inverted (det J = {det[k, 0]:.3g} m³ < 0 throughout: its node order is mirrored or it is turned "
+    elif b.kind == "tet4" or np.all(d < 0):
+        what = (f"inverted (det J = {d[0]:.3g} m³ < 0 throughout: its node order is mirrored or it is turned "
                 "inside out)", "Fix the node order (VTK: hexahedron bottom face 0-1-2-3 counter-clockwise seen from "
                 "the top face 4-5-6-7; tetra 0-1-2 counter-clockwise seen from 3) or the mesh.")
     else:
-        j = int(np.flatnonzero(bad_at[k])[0])
+        j = int(np.flatnonzero(at)[0])
         corner = int(np.argmax(el.HEX8_XI @ points[j]))
         node = int(b.connectivity[k, corner])
-        state = "valid" if det[k, 0] > tol[k] else "not valid either"
-        what = (f"too distorted: det J = {det[k, j]:.3g} m³ at the Gauss point (ξ, η, ζ) = "
+        state = "valid" if d[0] > t else "not valid either"
+        what = (f"too distorted: det J = {d[j]:.3g} m³ at the Gauss point (ξ, η, ζ) = "
                 f"{_xyz(np.round(points[j], 3))} next to its node {corner} ({model.describe_node(node)}), though it "
-                f"is {state} at its centre (det J = {det[k, 0]:.3g} m³); {int(bad_at[k].sum())} of its "
-                f"{points.shape[0]} integration points (centre included) are non-positive",
+                f"is {state} at its centre (det J = {d[0]:.3g} m³); {int(at.sum())} of its {points.shape[0]} "
+                "integration points (centre included) are non-positive",
                 "Improve the mesh there (move that node, split the element, or re-mesh).")
     raise el.ElementError(f"{where}: non-positive Jacobian in element {e}, which is {what[0]}; {bad.size} "
                           f"element(s) like this, first ids {ids}; {model.describe_element(e)}. {what[1]}")
@@ -869,11 +894,11 @@ def _prepare_block(b: ElementBlock, coords: np.ndarray, model: Model):
         c_d = mat.dilatational_wave_speed()
     b.D = D
     X = coords[b.connectivity]
-    _check_element_geometry(b, X, model)
     ids = np.arange(b.first_element, b.first_element + b.element_count)
     where = f"element block '{b.name}' ({b.kind})"
     first, inverse = _dedupe_shapes(X)
     Xs = X[first]
+    _check_element_geometry(b, Xs, inverse, model)
     b.elem_shape = inverse.astype(np.int32)
     m_shape = el.lumped_mass(b.kind, Xs, mat.rho, where, ids[first])
     kappa_stiff = b.hourglass_kappa if (b.kind == "hex8r" and b.hourglass == "stiffness") else 0.0

@@ -206,8 +206,6 @@ class Simulation:
         if not (0.0 < safety <= 1.0):
             raise TimeStepError(f"safety = {safety!r} must be in (0, 1].")
         self.model = model
-        self.state = State(model)
-        self.solver = ExplicitSolver(model, self.state, control)
         self.safety = safety
         if dt is None:
             dt = safety * model.stable_dt
@@ -219,6 +217,8 @@ class Simulation:
                 f"{model.describe_element(model.critical_element)}; the run would blow up. Use dt ≤ "
                 f"{model.stable_dt:.4g} s (default {safety} × that), or force_dt=True for a stability study.")
         self.dt = float(dt)
+        self.state = State(model)
+        self.solver = ExplicitSolver(model, self.state, control)
         self.output_dir = output_dir
         if output_dir:
             os.makedirs(output_dir, exist_ok=True)
