@@ -16,7 +16,7 @@ wp.set_module_options({"enable_backward": False})
 def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk_viscosity: bool):
     """Force kernel for elements with ``node_count`` nodes and a stored K_e, specialised at build time."""
     dof_count = 3 * node_count
-    vec_e = wp.types.vector(length=dof_count, dtype=wp.float32)
+    vec_e = wp.types.vector(length=dof_count, dtype=wp.float64)
 
     @wp.kernel(module="unique")
     def eval_stored_stiffness_force(
@@ -44,14 +44,14 @@ def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk
         for I in range(wp.static(node_count)):
             node = elem_nodes[e, I]
             u_I = u[node] - u_ref
-            u_e[3 * I + 0] = u_I[0]
-            u_e[3 * I + 1] = u_I[1]
-            u_e[3 * I + 2] = u_I[2]
+            u_e[3 * I + 0] = wp.float64(u_I[0])
+            u_e[3 * I + 1] = wp.float64(u_I[1])
+            u_e[3 * I + 2] = wp.float64(u_I[2])
             if wp.static(beta_damping):
                 v_I = beta * v_half[node]
-                v_e[3 * I + 0] = v_I[0]
-                v_e[3 * I + 1] = v_I[1]
-                v_e[3 * I + 2] = v_I[2]
+                v_e[3 * I + 0] = wp.float64(v_I[0])
+                v_e[3 * I + 1] = wp.float64(v_I[1])
+                v_e[3 * I + 2] = wp.float64(v_I[2])
         eps_vol_rate = wp.float32(0.0)
         if wp.static(bulk_viscosity):
             for I in range(wp.static(node_count)):
@@ -68,9 +68,9 @@ def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk
                 acc_d = wp.float64(0.0)
                 for c in range(wp.static(dof_count)):
                     K_rc = shape_K[s, row, c]
-                    acc += K_rc * wp.float64(u_e[c])
+                    acc += K_rc * u_e[c]
                     if wp.static(beta_damping):
-                        acc_d += K_rc * wp.float64(v_e[c])
+                        acc_d += K_rc * v_e[c]
                 f[k] = wp.float32(acc)
                 fd[k] = wp.float32(acc_d)
             node = elem_nodes[e, I]
