@@ -125,7 +125,7 @@ def run_method(scene, method, out_dir, dt_kinematic=None):
                    peak_contact_force_n=float(force.max()), t=result.contact["t_s"].tolist(),
                    force=force.tolist(), energy_t=result.energy["time_s"].tolist(),
                    energy_error=result.energy["balance_error"].tolist())
-    except (wc.DivergenceError, ActiveSetError) as exc:
+    except (wc.DivergenceError, ActiveSetError, FloatingPointError) as exc:
         rec.update(completed=False, reason=str(exc)[:300], dt_s=getattr(sim, "dt", float("nan")),
                    energy_balance_error=float("nan"), max_penetration_m=float("nan"),
                    contact_force_hf_rms=float("nan"))

@@ -38,11 +38,21 @@ def test_damped_balance_and_rigid_wall_constraint():
     every node out of the plane (δ ≤ tolerance) and the contact force only pushes."""
     model = bar_impact.build_model(nx=50)
     sim = ImplicitSimulation(model, dt=model.stable_dt)
-    r = sim.run(t_end=1.2e-4)
+    r = sim.run(t_end=4e-5)  # the first 20 µs of contact
+    assert r.contact["active"].max() > 0
     assert r.max_penetration <= sim.tol
     assert r.contact["normal_force_N"].min() >= 0.0
     assert r.energy_balance_error < 1e-8
     assert r.contact_stats["unsettled_steps"] == 0
+
+
+def test_lagrange_contact_injects_energy_and_is_stopped():
+    """On the bar impact the trapezoidal rule with Lagrange multipliers lets the contact forces do positive work
+    when nodes release (the chatter the study saw): the stored energy passes 10× what was put in and the run is
+    stopped with that diagnosis instead of running on to overflow."""
+    model = bar_impact.build_model(nx=50)
+    with pytest.raises(wc.DivergenceError, match="energy injected by the Lagrange-multiplier"):
+        ImplicitSimulation(model, dt=model.stable_dt).run(t_end=1.2e-4)
     from warpcrack.mesh import Layer, box_mesh
 
     mesh = box_mesh(0.3, 0.02, [Layer(0.01, 1, "s", cantilever.STEEL)], 15, 1)
@@ -61,10 +71,10 @@ def test_unsettled_active_set_is_reported_not_silent(tmp_path):
     model = bar_impact.build_model(nx=50)
     sim = ImplicitSimulation(model, dt=model.stable_dt, max_active_set_iterations=1, output_dir=str(tmp_path))
     with pytest.raises(ActiveSetError, match=r"did not settle in 1 iterations at step \d+, t = "):
-        sim.run(t_end=1.2e-4)
+        sim.run(t_end=4e-5)
     assert (tmp_path / "history.csv").stat().st_size > 0
     r = ImplicitSimulation(model, dt=model.stable_dt, max_active_set_iterations=1, allow_unsettled=True).run(
-        t_end=1.2e-4)
+        t_end=4e-5)
     assert r.contact_stats["unsettled_steps"] > 0
 
 
@@ -105,5 +115,7 @@ def test_compare_methods_quick_shows_the_claim(tmp_path):
     by = {(r["scene"], r["method"]): r for r in records}
     for scene in ("bar impact", "two bars"):
         kin, pen, imp = (by[(scene, m)] for m in ("explicit-kinematic", "explicit-penalty", "implicit-lagrange"))
-        assert kin["completed"] and kin["contact_force_hf_rms"] < 0.5 * imp["contact_force_hf_rms"]
+        assert kin["completed"] and kin["contact_force_hf_rms"] < 0.2
+        assert not imp["completed"] or imp["contact_force_hf_rms"] > 2 * kin["contact_force_hf_rms"]
         assert pen["dt_s"] < 0.5 * kin["dt_s"]
+    assert not by[("bar impact", "implicit-lagrange")]["completed"]

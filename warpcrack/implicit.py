@@ -131,12 +131,15 @@ class ImplicitSimulation:
         allow_unsettled: Take a step whose active set did not settle (counted) instead of stopping.
         progress: Progress bar (default: when stderr is a terminal).
         beta, gamma: Newmark parameters (¼, ½: average acceleration, unconditionally stable, no numerical damping).
+        check_interval: Steps between divergence checks (stored energy against the energy put in).
+        explode_factor: Stop when E_kin + E_int exceeds this multiple of the energy put in.
     """
 
     def __init__(self, model, dt: float | None = None, *, output_dir: str | None = None, history_sets=(),
                  history_interval: float | None = None, energy_interval: float | None = None,
                  tolerance: float = 1e-6, max_active_set_iterations: int = 30, allow_unsettled: bool = False,
-                 progress: bool | None = None, beta: float = 0.25, gamma: float = 0.5):
+                 progress: bool | None = None, beta: float = 0.25, gamma: float = 0.5,
+                 check_interval: int = 20, explode_factor: float = 10.0):
         self.model = model
         self.dt = float(dt) if dt is not None else 10.0 * model.stable_dt
         if not (np.isfinite(self.dt) and self.dt > 0):
@@ -149,6 +152,8 @@ class ImplicitSimulation:
         self.history_interval = history_interval
         self.energy_interval = energy_interval
         self.max_iterations = int(max_active_set_iterations)
+        self.check_interval = max(1, int(check_interval))
+        self.explode_factor = explode_factor
         self.allow_unsettled = allow_unsettled
         self.progress = progress
         n3 = 3 * model.node_count
@@ -319,6 +324,18 @@ class ImplicitSimulation:
         return EnergyRecord(self.time, self.step_count, kinetic, internal, 0.0, self.w_damp, -self.w_contact, 0.0,
                             self.w_ext, total, kinetic)
 
+    def _check(self, rec: EnergyRecord) -> None:
+        """Stop when the stored energy exceeds what was put in: for a passive system only contact forces that do
+        positive work can cause it, and the run would go on to overflow (a silent wrong answer otherwise)."""
+        stored = rec.kinetic + rec.internal
+        if not np.isfinite(stored) or stored > self.explode_factor * max(self.energy.input_scale, 1e-300):
+            raise DivergenceError(
+                f"implicit run diverged at step {self.step_count}, t = {self.time:.6g} s (dt = {self.dt:.4g} s): "
+                f"E_kin + E_int = {stored:.4g} J is more than {self.explode_factor:g}× the energy put in "
+                f"({self.energy.input_scale:.4g} J); the contact forces have done {self.w_contact:.4g} J of work "
+                f"(positive: energy injected by the Lagrange-multiplier active set switching). "
+                f"{len(self.unsettled_steps)} unsettled steps so far. The outputs up to this step are kept.")
+
     def _sample(self):
         row = [self.time]
         u, v, a = (x.reshape(-1, 3) for x in (self.u, self.v, self.a))
@@ -348,9 +365,12 @@ class ImplicitSimulation:
                     self._sample()
                     if self.contact is not None:
                         self.contact.add(self.time, self._contact_state)
-                if n % energy_every == 0:
+                if n % energy_every == 0 or n % self.check_interval == 0:
                     rec = self._energy_record()
-                    self.energy.add(rec, self.energy.evaluate(rec))
+                    error = self.energy.evaluate(rec)
+                    if n % energy_every == 0:
+                        self.energy.add(rec, error)
+                    self._check(rec)
                 self.step()
                 if bar is not None:
                     bar.update(1)
