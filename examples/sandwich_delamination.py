@@ -102,7 +102,7 @@ def main(argv=None):
             color, ls = styles[label]
             curves[q].append({"label": label, "f": f, "amp": amp, "color": color, "style": ls})
             if q == "u":
-                peaks = spectrum_peaks(f, amp, count=8, fmin=max(2 * bin_hz, 20.0), fmax=2500.0)
+                peaks = spectrum_peaks(f, amp, count=8, fmin=max(2 * bin_hz, 20.0), fmax=2500.0, bin_hz=bin_hz)
                 entry.update(bin_hz=bin_hz, peaks_hz=[round(float(x), 2) for x in peaks],
                              first_two_bending_hz=strongest_peaks(f, amp, peaks))
                 if label == "delaminated, contact" and peaks.size:

@@ -174,3 +174,15 @@ def test_compare_spectra_table():
     assert len(lines) == 4 and "peak [Hz]" in lines[0]
     assert "96.00" in lines[2] and "0.388" in lines[2]  # bilinear frequency and position between open/closed
     assert "+0.25" in lines[3]
+
+
+def test_window_sidelobes_are_not_peaks():
+    """With the bin width given, the Hann sidelobes around a strong peak are not reported as modes."""
+    from warpcrack.spectra import amplitude_spectrum, spectrum_peaks
+
+    t = np.arange(0, 0.06, 2e-5)
+    x = np.sin(2 * np.pi * 138.7 * t) * np.exp(-t / 0.2) + 0.2 * np.sin(2 * np.pi * 604.0 * t)
+    f, amp, bin_hz = amplitude_spectrum(t, x)
+    peaks = spectrum_peaks(f, amp, count=8, fmin=2 * bin_hz, fmax=2000.0, bin_hz=bin_hz)
+    assert len(peaks) == 2
+    assert abs(peaks[0] - 138.7) < 0.2 * bin_hz and abs(peaks[1] - 604.0) < 0.2 * bin_hz

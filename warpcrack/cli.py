@@ -94,7 +94,7 @@ def _cmd_spectrum(args) -> int:
                                              t_min=args.t_min)
         label = os.path.basename(os.path.normpath(run))
         curves.append({"label": label, "f": f, "amp": amp})
-        peaks = spectrum_peaks(f, amp, count=6, fmin=max(2 * bin_hz, args.fmin), fmax=args.fmax)
+        peaks = spectrum_peaks(f, amp, count=6, fmin=max(2 * bin_hz, args.fmin), fmax=args.fmax, bin_hz=bin_hz)
         entries.append((label, peaks, f, amp, bin_hz))
     modal_lines = None
     if args.modal_from:

@@ -60,7 +60,7 @@ def history_peaks(history: dict, count: int = 6, quantity: str = "a") -> dict:
         t = h["t"]
         f, amp, bin_hz = amplitude_spectrum(t, h[quantity][:, 2])
         fmin = 2.0 / max(t[-1] - t[0], 1e-30)
-        out[name] = [round(float(x), 3) for x in spectrum_peaks(f, amp, count=count, fmin=fmin)]
+        out[name] = [round(float(x), 3) for x in spectrum_peaks(f, amp, count=count, fmin=fmin, bin_hz=bin_hz)]
     return out
 
 

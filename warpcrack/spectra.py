@@ -65,10 +65,17 @@ def amplitude_spectrum(t, x, window: str = "hann", pad: int = 8, detrend: bool =
     return f, amp, 1.0 / (x.size * dt)
 
 
-def spectrum_peaks(f, amp, count: int = 5, fmin: float = 0.0, fmax: float | None = None, rel_height: float = 0.01):
+SIDELOBE_BINS = 3.5  # a Hann window's sidelobes lie within ~3 bins of their peak …
+SIDELOBE_HEIGHT = 0.03  # … and 31 dB (2.7 %) below it
+
+
+def spectrum_peaks(f, amp, count: int = 5, fmin: float = 0.0, fmax: float | None = None, rel_height: float = 0.01,
+                   bin_hz: float | None = None):
     """Frequencies [Hz] of the ``count`` highest local maxima (parabolic refinement), sorted by frequency.
 
-    Peaks lower than ``rel_height`` × the highest peak in [fmin, fmax] are ignored.
+    Peaks lower than ``rel_height`` × the highest peak in [fmin, fmax] are ignored. With ``bin_hz`` (the unpadded
+    bin width from ``amplitude_spectrum``), window sidelobes are dropped too: maxima within 3.5 bins of a peak more
+    than 1/0.03 times higher.
     """
     from scipy.signal import find_peaks
 
@@ -80,7 +87,15 @@ def spectrum_peaks(f, amp, count: int = 5, fmin: float = 0.0, fmax: float | None
         return np.zeros(0)
     seg = amp[idx]
     pk, _ = find_peaks(seg, height=rel_height * seg.max())
-    pk = pk[np.argsort(seg[pk])[::-1][:count]]
+    pk = pk[np.argsort(seg[pk])[::-1]]
+    if bin_hz:
+        kept = []
+        for p in pk:  # strongest first: a weaker maximum next to a much stronger one is its sidelobe
+            near = [q for q in kept if abs(f[idx[q]] - f[idx[p]]) < SIDELOBE_BINS * bin_hz]
+            if not any(seg[p] < SIDELOBE_HEIGHT * seg[q] for q in near):
+                kept.append(p)
+        pk = np.asarray(kept, dtype=int)
+    pk = pk[:count]
     out = []
     for p in pk:
         i = idx[p]
