@@ -271,6 +271,18 @@ def find_contact_candidates_brute_force(
     candidate_count[s] = count
 
 
+@wp.func
+def overclosure_allowance(s: int, reference_penetration: wp.float32, tolerance_length: wp.array(dtype=wp.float32),
+                          overclosure_steps: wp.float32, clock: wp.array(dtype=wp.float64),
+                          overclosure: wp.array(dtype=wp.float32)) -> wp.float32:
+    """Penetration still tolerated at this step (DESIGN §1.8): the reference configuration's overclosure (u = 0 at
+    t = 0, recorded on the first step), removed linearly over ``overclosure_steps`` increments, not in one jolt."""
+    step = wp.float32(clock[CLOCK_STEP])
+    if step == wp.float32(0.0):
+        overclosure[s] = wp.max(reference_penetration - tolerance_length[s] * wp.float32(1e-6), 0.0)
+    return overclosure[s] * wp.max(1.0 - step / overclosure_steps, 0.0)
+
+
 @wp.kernel
 def predict_crack_contact(
     # Model:
@@ -364,16 +376,12 @@ def predict_crack_contact(
     wp.atomic_add(istats, ISTAT_PAIRED, 1)
     x_m = face_point(best_face, best_w, x0, u_pred, origin)
     delta = wp.dot(x_m - p, best_n)  # E5: > 0 is penetration
-    # initial overclosure: the penetration of the reference configuration (u = 0 at t = 0), removed over
-    # overclosure_steps increments instead of in one jolt
-    step = wp.float32(clock[CLOCK_STEP])
-    if step == wp.float32(0.0):
-        x_ref = wp.vec3(0.0)
-        for k in range(4):
-            if best_face[k] >= 0:
-                x_ref += best_w[k] * (x0[best_face[k]] - origin)
-        overclosure[s] = wp.max(wp.dot(x_ref, best_n) - tolerance_length[s] * wp.float32(1e-6), 0.0)
-    allowed = overclosure[s] * wp.max(1.0 - step / overclosure_steps, 0.0)
+    x_ref = wp.vec3(0.0)
+    for k in range(4):
+        if best_face[k] >= 0:
+            x_ref += best_w[k] * (x0[best_face[k]] - origin)
+    allowed = overclosure_allowance(s, wp.dot(x_ref, best_n), tolerance_length, overclosure_steps, clock,
+                                    overclosure)
     delta = delta - allowed
     w_eff = constraint_inverse_mass(node, best_face, best_w, best_n, mass, bc_mask)
     c_weight[s] = best_w
@@ -634,10 +642,7 @@ def predict_plane_contact(
     c_normal[s] = plane_normal
     offset = wp.dot(plane_point - x0[node], plane_normal)
     delta = offset - wp.dot(u_pred[node], plane_normal)
-    step = wp.float32(clock[CLOCK_STEP])
-    if step == wp.float32(0.0):
-        overclosure[s] = wp.max(offset - tolerance_length[s] * wp.float32(1e-6), 0.0)
-    allowed = overclosure[s] * wp.max(1.0 - step / overclosure_steps, 0.0)
+    allowed = overclosure_allowance(s, offset, tolerance_length, overclosure_steps, clock, overclosure)
     delta = delta - allowed
     c_gap[s] = allowed - offset
     c_w[s] = directional_inverse_mass(node, plane_normal, mass, bc_mask)
