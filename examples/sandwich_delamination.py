@@ -24,7 +24,7 @@ import warp as wp
 from warpcrack.modal import bending_modes, modal_analysis
 from warpcrack.runner import run_scene
 from warpcrack.scene import build_scene, load_scene
-from warpcrack.spectra import (amplitude_spectrum, bilinear_frequency, find_harmonics, plot_spectra,
+from warpcrack.spectra import (bilinear_frequency, find_harmonics, plot_spectra,
                                spectrum_of_history, spectrum_peaks)
 
 HERE = os.path.dirname(os.path.abspath(__file__))

@@ -14,7 +14,7 @@ are iterated (projected Jacobi, λ ≥ 0: no adhesion) until the residual penetr
 
 import warp as wp
 
-from .energy import E_KINETIC, W_CONTACT, W_EXTERNAL, W_DAMPING, W_FRICTION
+from .energy import E_KINETIC, W_CONTACT, W_FRICTION
 from .integrate import CLOCK_DT_NEXT, CLOCK_DT_PREV, CLOCK_STEP
 
 wp.set_module_options({"enable_backward": False})

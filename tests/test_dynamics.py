@@ -1,7 +1,6 @@
 """VERIFICATION rungs 4, 5, 8 and the time-integration features: stability, wave speed, energy balance,
 damping, gravity, prescribed motion, amplitudes, outputs."""
 
-import os
 
 import numpy as np
 import pytest

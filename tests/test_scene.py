@@ -2,7 +2,6 @@
 
 import os
 
-import numpy as np
 import pytest
 
 from warpcrack.scene import SceneError, build_scene, load_scene, parse_scene

@@ -1,6 +1,5 @@
 """Bad input gets a clear error that says what is wrong and where (a first set; reliability grows it)."""
 
-import warnings
 
 import numpy as np
 import pytest

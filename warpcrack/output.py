@@ -13,7 +13,7 @@ import time
 import numpy as np
 import warp as wp
 
-from .kernels.energy import (E_HOURGLASS, E_KINETIC, E_KINETIC_NODAL, E_STRAIN, ENERGY_SLOTS, W_CONTACT,
+from .kernels.energy import (E_HOURGLASS, E_KINETIC, E_KINETIC_NODAL, E_STRAIN, W_CONTACT,
                              W_DAMPING, W_EXTERNAL, W_FRICTION)
 from .kernels.output import gather_nodal_history
 

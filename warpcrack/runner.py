@@ -17,7 +17,6 @@ import datetime
 import json
 import logging
 import os
-import shutil
 
 import numpy as np
 
@@ -130,37 +129,35 @@ def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | N
              model.element_count, sim.dt, int(np.ceil(t["end"] / sim.dt)))
     result = sim.run(t_end=t["end"]) if sim.time < t["end"] else sim.run(steps=0)
     sim.close()
-    history = read_history(os.path.join(out_dir, "history.csv"), history_sets)
-    peaks = history_peaks(history)
-    files = [os.path.relpath(p, out_dir) for p in result.files] + ["checkpoint.npz"]
-    png = _plot_history_spectra(os.path.join(out_dir, "spectrum.png"), history, scene.name)
-    files += ["scene.toml", "scene_resolved.json"] + ([os.path.relpath(png, out_dir)] if png else [])
-    b, k = model.element_block(model.critical_element)
-    summary = {
-        "scene": scene.name,
-        "solver": "explicit",
-        "steps": sim.step_count,
-        "restarted": restart,
-        "dt_s": result.dt,
-        "t_end_s": result.time,
-        "wall_s": round(result.wall_s, 3),
-        "steps_per_s": round(result.steps_per_second, 1),
-        "energy_balance_error": result.energy_balance_error,
-        "max_penetration_m": result.max_penetration,
-        "peaks_hz": peaks,
-        "model": {"nodes": model.node_count, "elements": model.element_count,
-                  "element_types": sorted({blk.kind for blk in model.blocks}),
-                  "stable_dt_s": model.stable_dt, "critical_element": model.describe_element(model.critical_element),
-                  "mass_kg": model.total_mass()},
-        "contact": {"method": built.contact_method, **result.contact_stats,
+    extra = {
+        "solver": "explicit", "restarted": restart, "quick": quick, "device": str(model.device),
+        "model": {"element_types": sorted({blk.kind for blk in model.blocks}), "stable_dt_s": model.stable_dt,
+                  "critical_element": model.describe_element(model.critical_element)},
+        "contact": {"method": built.contact_method,
                     "max_active_pairs": _max_active_pairs(os.path.join(out_dir, "contact.csv"))},
-        "device": str(model.device),
-        "quick": quick,
+    }
+    return _write_summary(scene, model, result, sim.step_count, out_dir, history_sets, ["checkpoint.npz"], extra)
+
+
+def _write_summary(scene, model, result, steps, out_dir, history_sets, more_files, extra) -> dict:
+    """Spectra of the whole history, then summary.json with the keys every run has plus ``extra``."""
+    history = read_history(os.path.join(out_dir, "history.csv"), history_sets)
+    png = _plot_history_spectra(os.path.join(out_dir, "spectrum.png"), history, scene.name)
+    files = [os.path.relpath(p, out_dir) for p in result.files] + list(more_files)
+    files += ["scene.toml", "scene_resolved.json", "summary.json"] + ([os.path.relpath(png, out_dir)] if png else [])
+    summary = {
+        "scene": scene.name, "steps": steps, "dt_s": result.dt, "t_end_s": result.time,
+        "wall_s": round(result.wall_s, 3), "steps_per_s": round(result.steps_per_second, 1),
+        "energy_balance_error": result.energy_balance_error, "max_penetration_m": result.max_penetration,
+        "peaks_hz": history_peaks(history),
         "date": datetime.datetime.now().isoformat(timespec="seconds"),
     }
-    summary_path = os.path.join(out_dir, "summary.json")
-    summary["files"] = sorted(set(files + ["summary.json"]))
-    with open(summary_path, "w") as fh:
+    summary.update({k: v for k, v in extra.items() if k not in ("model", "contact")})
+    summary["model"] = {"nodes": model.node_count, "elements": model.element_count, "mass_kg": model.total_mass(),
+                        **extra.get("model", {})}
+    summary["contact"] = {**extra.get("contact", {}), **result.contact_stats}
+    summary["files"] = sorted(set(files))
+    with open(os.path.join(out_dir, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
     return summary
 
@@ -178,19 +175,6 @@ def _run_implicit(scene, built, out_dir, history_sets, progress, restart) -> dic
                              history_interval=out.get("history_interval"), energy_interval=out.get("energy_interval"),
                              progress=progress)
     result = sim.run(t_end=t["end"])
-    history = read_history(os.path.join(out_dir, "history.csv"), history_sets)
-    png = _plot_history_spectra(os.path.join(out_dir, "spectrum.png"), history, scene.name)
-    files = [os.path.relpath(p, out_dir) for p in result.files] + ["scene.toml", "scene_resolved.json"]
-    summary = {
-        "scene": scene.name, "solver": "implicit", "steps": result.steps, "dt_s": result.dt, "t_end_s": result.time,
-        "wall_s": round(result.wall_s, 3), "steps_per_s": round(result.steps_per_second, 1),
-        "energy_balance_error": result.energy_balance_error, "max_penetration_m": result.max_penetration,
-        "peaks_hz": history_peaks(history),
-        "model": {"nodes": model.node_count, "elements": model.element_count, "mass_kg": model.total_mass()},
-        "contact": {"method": "lagrange" if built.crack is not None else "off", **result.contact_stats},
-        "device": "cpu (scipy.sparse)", "date": datetime.datetime.now().isoformat(timespec="seconds"),
-    }
-    summary["files"] = sorted(set(files + ([os.path.relpath(png, out_dir)] if png else []) + ["summary.json"]))
-    with open(os.path.join(out_dir, "summary.json"), "w") as fh:
-        json.dump(summary, fh, indent=2)
-    return summary
+    extra = {"solver": "implicit", "device": "cpu (scipy.sparse)",
+             "contact": {"method": "lagrange" if built.crack is not None else "off"}}
+    return _write_summary(scene, model, result, result.steps, out_dir, history_sets, [], extra)

@@ -24,7 +24,7 @@ import numpy as np
 
 from .crack import PlaneRegion, split_crack
 from .materials import axial_modulus
-from .mesh import Layer, Mesh, MeshError, box_mesh
+from .mesh import Mesh, MeshError, box_mesh
 
 __all__ = ["Delamination", "sandwich_beam", "SandwichBeam", "section_properties", "euler_bernoulli_frequencies"]
 

@@ -37,7 +37,6 @@ import math
 import os
 import re
 
-import numpy as np
 
 __all__ = ["SceneError", "Scene", "load_scene", "parse_scene"]
 

@@ -18,7 +18,6 @@ import time
 import numpy as np
 import warp as wp
 
-from .kernels.energy import ENERGY_SLOTS
 from .kernels.hex8r import eval_hex8r_internal_force_kernel
 from .kernels.integrate import (CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY, advance_clock,
                                 integrate_central_difference_kernel)
