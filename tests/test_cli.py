@@ -34,10 +34,14 @@ def test_run_directory_and_summary(quick_run):
     assert set(summary["peaks_hz"]) == {"sensor_tip", "load_point", "sensor_delamination"}
     for f in summary["files"]:
         assert (out / f).is_file() and (out / f).stat().st_size > 0, f
-    for f in ("scene.toml", "history.csv", "energy.csv", "contact.csv", "fields.pvd", "spectrum.png"):
+    for f in ("scene.toml", "history.csv", "energy.csv", "contact.csv", "crack.csv", "fields.pvd", "spectrum.png"):
         assert f in summary["files"]
     assert summary["energy_balance_error"] < 1e-2
     assert summary["contact"]["method"] == "kinematic" and summary["contact"]["nonconverged"] == 0
+    crack = np.loadtxt(out / "crack.csv", delimiter=",", skiprows=2)
+    opening = crack[:, 1::2]
+    assert crack.shape[1] == 7 and np.all(np.isfinite(opening))  # three points: opening and sliding each
+    assert opening.min() > -1e-6 * 5e-3 and opening.max() > 0  # opens, never penetrates beyond tolerance
     header = (out / "history.csv").read_text().splitlines()[:2]
     assert "u [m]" in header[0] and "sensor_tip_az_mpers2" in header[1]
     assert "steps of" in proc.stdout and "run directory" in proc.stdout

@@ -119,8 +119,7 @@ class _Direction:
         self.count = self.slave_ids.size
         self.slaves = wp.array(self.slave_ids.astype(np.int32), dtype=wp.int32, device=d)
         self.plane = plane
-        self.opening_points = None
-        self.opening_out = None
+        self.gap_buffers = {}  # selections of slaves → (device indices, output buffer) for gather_crack_opening
         self.tolerance_length = wp.array(np.asarray(slave_size, dtype=np.float32), dtype=wp.float32, device=d)
         n = self.count
         self.c_face = wp.full(n, wp.vec4i(-1, -1, -1, -1), dtype=wp.vec4i, device=d)
@@ -392,17 +391,37 @@ class ContactSystem:
         for dr in self.directions:
             if dr.count == 0:
                 continue
-            if dr.opening_points is None:
-                dr.opening_points = wp.array(np.arange(dr.count, dtype=np.int32), dtype=wp.int32,
-                                             device=self.model.device)
-                dr.opening_out = wp.zeros((dr.count, 2), dtype=wp.float32, device=self.model.device)
-            wp.launch(kc.gather_crack_opening, dim=dr.count,
-                      inputs=[dr.opening_points, dr.slaves, self.model.x0, self.state.u, dr.c_face, dr.c_weight,
-                              dr.c_normal, dr.c_gap], outputs=[dr.opening_out], device=self.model.device)
-            g = dr.opening_out.numpy()[:, 0].astype(np.float64)
+            g = self._gaps(dr, "all", np.arange(dr.count, dtype=np.int32))[:, 0]
             ok = np.isfinite(g)
             opening[dr.slave_ids[ok]] = np.maximum(g[ok], 0.0)
         return opening
+
+    def crack_gaps(self, nodes) -> np.ndarray:
+        """(opening, sliding) [m] of chosen crack-face nodes at the end of the increment, shape (len(nodes), 2).
+
+        Opening is the normal gap to the partner face (> 0 open, < 0 a penetration left within tolerance);
+        sliding is the tangential relative displacement |(u_s − Σ N_k u_k)_T| since the start. NaN for a node
+        with no partner face. Each node is taken from the first contact direction where it is a slave.
+        """
+        nodes = np.asarray(nodes, dtype=np.int64)
+        out = np.full((nodes.size, 2), np.nan)
+        for dr in self.directions:
+            index = dr.slave_index.numpy()[nodes]
+            pick = np.flatnonzero((index >= 0) & np.isnan(out[:, 0]))
+            if pick.size:
+                out[pick] = self._gaps(dr, tuple(nodes[pick].tolist()), index[pick].astype(np.int32))
+        return out
+
+    def _gaps(self, dr, key, slaves: np.ndarray) -> np.ndarray:
+        cache = dr.gap_buffers
+        if key not in cache:
+            cache[key] = (wp.array(slaves, dtype=wp.int32, device=self.model.device),
+                          wp.zeros((slaves.size, 2), dtype=wp.float32, device=self.model.device))
+        points, out = cache[key]
+        wp.launch(kc.gather_crack_opening, dim=slaves.size,
+                  inputs=[points, dr.slaves, self.model.x0, self.state.u, dr.c_face, dr.c_weight, dr.c_normal,
+                          dr.c_gap], outputs=[out], device=self.model.device)
+        return out.numpy().astype(np.float64)
 
     def resultants(self) -> tuple[float, float]:
         """(Σ normal force, Σ friction force magnitude) [N] over all constraints, as applied in the last step."""

@@ -18,7 +18,7 @@ from .kernels.energy import (E_HOURGLASS, E_KINETIC, E_KINETIC_NODAL, E_STRAIN, 
 from .kernels.output import gather_nodal_history
 
 __all__ = ["HistoryRecorder", "EnergyRecorder", "EnergyRecord", "energy_record", "ContactRecorder", "FieldWriter",
-           "truncate_csv", "history_header"]
+           "truncate_csv", "history_header", "CrackPointRecorder"]
 
 
 def truncate_csv(path: str, t_end: float, header_lines: int = 2) -> int:
@@ -369,3 +369,29 @@ class FieldWriter:
     @property
     def files(self) -> list[str]:
         return [self.pvd] + [os.path.join(self.run_dir, f) for _, f in self.frames]
+
+
+class CrackPointRecorder:
+    """Crack opening (normal gap) and sliding histories at chosen crack-face nodes (``crack.csv``) [m]."""
+
+    def __init__(self, nodes, path: str | None = None, append: bool = False):
+        self.nodes = np.asarray(nodes, dtype=np.int64)
+        self.rows: list[np.ndarray] = []
+        self.path = path
+        self._file = None
+        if path:
+            cols = ["t_s"] + [f"n{n}_{q}_m" for n in self.nodes for q in ("opening", "sliding")]
+            self._file = _open_output(path, append, "# warpcrack crack opening (normal gap, > 0 open) and sliding "
+                                                    "at crack-face nodes, end of each sampled increment; m, s\n"
+                                      + ",".join(cols) + "\n")
+
+    def add(self, time_s: float, contact) -> None:
+        row = np.concatenate([[time_s], contact.crack_gaps(self.nodes).ravel()])
+        self.rows.append(row)
+        if self._file:
+            self._file.write(",".join(f"{v:.9g}" for v in row) + "\n")
+
+    def close(self) -> None:
+        if self._file:
+            self._file.close()
+            self._file = None

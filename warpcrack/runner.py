@@ -124,7 +124,9 @@ def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | N
                      history_sets=history_sets, history_interval=out.get("history_interval"),
                      field_interval=out.get("field_interval") or None, energy_interval=out.get("energy_interval"),
                      check_interval=out.get("check_interval", 20), progress=progress,
-                     checkpoint_interval=out.get("checkpoint_interval", t["end"] / 10), restart=restart)
+                     checkpoint_interval=out.get("checkpoint_interval", t["end"] / 10), restart=restart,
+                     crack_points=out.get("crack_points") or ("delamination_points" if "delamination_points" in
+                                                               model.node_sets else None))
     log.info("running '%s': %d nodes, %d elements, dt %.4g s, %d steps", scene.name, model.node_count,
              model.element_count, sim.dt, int(np.ceil(t["end"] / sim.dt)))
     result = sim.run(t_end=t["end"]) if sim.time < t["end"] else sim.run(steps=0)

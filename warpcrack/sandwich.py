@@ -11,7 +11,9 @@ Node sets, besides those of ``box_mesh`` (clamp, tip, faces, interfaces) and of 
 - ``load_point``: the node at the free end on the top face, mid-width (where the pulse strikes);
 - ``sensor_tip``: the node at the free end on the bottom face, mid-width (the accelerometer);
 - ``sensor_mid``: bottom face, mid-length, mid-width;
-- ``sensor_delamination``: top face above the middle of the delamination, mid-width.
+- ``sensor_delamination``: top face above the middle of the delamination, mid-width;
+- ``delamination_points``: '−'-face nodes at a quarter, half and three quarters of the delamination's length,
+  mid-width, whose crack opening and sliding a run records (``crack.csv``).
 """
 
 from __future__ import annotations
@@ -135,6 +137,15 @@ def _add_sensor_sets(mesh: Mesh, length, width, height, delamination) -> None:
     if delamination is not None:
         x = delamination.start + 0.5 * delamination.length
         mesh.node_sets["sensor_delamination"] = np.array([_nearest(p, (x, 0.5 * width, height), original)])
+        minus = mesh.node_sets.get("delamination_minus")
+        front = mesh.node_sets.get("delamination_front", [])
+        if minus is not None:
+            inner = np.setdiff1d(minus, front)
+            if inner.size:
+                z = p[inner[0], 2]
+                picks = {_nearest(p, (delamination.start + f * delamination.length, 0.5 * width, z), inner)
+                         for f in (0.25, 0.5, 0.75)}
+                mesh.node_sets["delamination_points"] = np.array(sorted(picks))
 
 
 def section_properties(width: float, layers) -> dict:

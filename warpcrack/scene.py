@@ -120,7 +120,8 @@ SCHEMA = {
              "solver": (str, False, ("explicit", "implicit"))},
     "output": {"history_sets": ("strlist", False, None), "history_interval": (float, False, _positive),
                "field_interval": (float, False, _nonneg), "energy_interval": (float, False, _positive),
-               "check_interval": (int, False, _positive), "checkpoint_interval": (float, False, _positive)},
+               "check_interval": (int, False, _positive), "checkpoint_interval": (float, False, _positive),
+               "crack_points": (str, False, None)},
     "run": {"device": (str, False, None)},
     "quick": {"end": (float, False, _positive), "nx": (int, False, _positive), "ny": (int, False, _positive),
               "field_interval": (float, False, _nonneg), "history_interval": (float, False, _positive)},
@@ -522,6 +523,8 @@ def build_scene(scene: Scene, device: str | None = None, contact: str | None = N
     builder.set_bulk_viscosity(damp.get("bulk_viscosity", 0.0))
     for i, name in enumerate(d.get("output", {}).get("history_sets", [])):
         need_set(name, ["output", "history_sets"])
+    if "crack_points" in d.get("output", {}):
+        need_set(d["output"]["crack_points"], ["output", "crack_points"])
     c = dict(d.get("contact", {}))
     method = contact or c.pop("method", "kinematic")
     c.pop("method", None)

@@ -23,7 +23,8 @@ from .kernels.integrate import (CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY
                                 integrate_central_difference_kernel)
 from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .model import Model, State
-from .output import ContactRecorder, EnergyRecorder, FieldWriter, HistoryRecorder, energy_record, truncate_csv
+from .output import (ContactRecorder, CrackPointRecorder, EnergyRecorder, FieldWriter, HistoryRecorder,
+                     energy_record, truncate_csv)
 
 __all__ = ["ExplicitSolver", "Simulation", "RunResult", "DivergenceError", "TimeStepError", "internal_force"]
 
@@ -184,6 +185,8 @@ class Simulation:
         history_interval: Sampling interval of histories [s] (default every step).
         per_node: Record every node of the history sets, not only set means.
         field_interval: Interval of field frames (``fields.pvd`` + VTU, needs output_dir) [s]; None: none.
+        crack_points: Crack-face nodes (ids or a node-set name) whose opening and sliding are recorded with the
+            histories (``crack.csv``).
         energy_interval: Interval of the energy-balance output [s] (default: 200 records over the run).
         check_interval: Steps between divergence checks (NaN/Inf, exploding energy, balance error).
         energy_tolerance: Stop when the energy-balance error exceeds this (None: never stop on it).
@@ -198,7 +201,7 @@ class Simulation:
 
     def __init__(self, model: Model, *, dt: float | None = None, safety: float = 0.9, force_dt: bool = False,
                  output_dir: str | None = None, history_sets=(), history_interval: float | None = None,
-                 per_node: bool = False, field_interval: float | None = None,
+                 per_node: bool = False, field_interval: float | None = None, crack_points=None,
                  energy_interval: float | None = None, check_interval: int = 20,
                  energy_tolerance: float | None = 0.05, explode_factor: float = 10.0, progress: bool | None = None,
                  control=None, checkpoint_interval: float | None = None, restart: bool = False):
@@ -238,7 +241,7 @@ class Simulation:
         checkpoint = None
         if restart:
             checkpoint = self._read_checkpoint()
-            for name in ("history.csv", "energy.csv", "contact.csv"):
+            for name in ("history.csv", "energy.csv", "contact.csv", "crack.csv"):
                 if os.path.isfile(self._path(name)):
                     truncate_csv(self._path(name), checkpoint["time"])
         self.history = HistoryRecorder(model, self.history_sets, self._path("history.csv"), per_node=per_node,
@@ -246,6 +249,10 @@ class Simulation:
         self.energy = EnergyRecorder(self._path("energy.csv"), append=restart)
         self.contact = (ContactRecorder(self._path("contact.csv"), append=restart)
                         if self.solver.contact is not None else None)
+        self.crack_points = None
+        if crack_points is not None and self.solver.contact is not None:
+            ids = model.node_set(crack_points, where="crack_points")
+            self.crack_points = CrackPointRecorder(ids, self._path("crack.csv"), append=restart)
         self.field_interval = field_interval
         self.fields = (FieldWriter(model, output_dir, keep_before=checkpoint["time"] if checkpoint else None)
                        if (field_interval and output_dir) else None)
@@ -314,6 +321,8 @@ class Simulation:
                     self.history.sample(self.state, self.time)
                     if self.contact is not None:
                         self.contact.add(self.time, self.solver.contact)
+                    if self.crack_points is not None:
+                        self.crack_points.add(self.time, self.solver.contact)
                 if field_every and n % field_every == 0:
                     c = self.solver.contact
                     self.fields.write(self.state, self.time, c.crack_opening() if c is not None else None)
@@ -469,7 +478,8 @@ class Simulation:
 
     def _result(self, steps: int, wall: float) -> RunResult:
         self._warn_hourglass()
-        files = [p for p in (self.history.path, self.energy.path, self.contact.path if self.contact else None) if p]
+        files = [p for p in (self.history.path, self.energy.path, self.contact.path if self.contact else None,
+                             self.crack_points.path if self.crack_points else None) if p]
         if self.fields is not None:
             files += self.fields.files
         c = self.solver.contact
@@ -484,3 +494,5 @@ class Simulation:
         self.energy.close()
         if self.contact is not None:
             self.contact.close()
+        if self.crack_points is not None:
+            self.crack_points.close()
