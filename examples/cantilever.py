@@ -19,7 +19,7 @@ import warp as wp
 
 import warpcrack as wc
 from warpcrack.mesh import Layer, box_mesh
-from warpcrack.modal import modal_analysis
+from warpcrack.modal import bending_modes, modal_analysis
 from warpcrack.spectra import amplitude_spectrum, spectrum_peaks
 
 L, B, H = 0.3, 0.02, 0.01
@@ -43,9 +43,8 @@ def build_model(element: str, mesh_n, device: str, pulse_s: float = 1e-4):
 
 
 def vertical_bending_modes(modal) -> np.ndarray:
-    """Frequencies of the modes whose motion is mostly along z (bending in the x–z plane) [Hz]."""
-    share_z = (modal.shapes[..., 2] ** 2).sum(axis=1) / (modal.shapes**2).sum(axis=(1, 2))
-    return modal.frequencies_hz[share_z > 0.6]
+    """Frequencies of the bending modes in the x–z plane [Hz] (torsion modes left out)."""
+    return bending_modes(modal)
 
 
 def run(element="hex8i", mesh_n=(60, 4, 2), device="cpu", t_end=0.1, out_dir=None, modes=10):

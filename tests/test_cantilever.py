@@ -93,3 +93,15 @@ def test_explicit_mode_frequency_equals_modal(kind):
     omega = 2 * np.pi * modal.frequencies_hz[k]
     f_theory = (2 / result.dt) * np.arcsin(omega * result.dt / 2) / (2 * np.pi)
     assert f_explicit == pytest.approx(f_theory, rel=1e-4)
+
+
+def test_bending_modes_leave_torsion_out():
+    """The vertical-bending picker keeps the bending sequence (ratios 1 : 6.27 : 17.5 : 34.4 up to 3-D effects)
+    and drops the first torsion mode, whose z motion is odd across the width."""
+    model, _ = cantilever.build_model("hex8i", (60, 4, 2), "cpu")
+    modal = modal_analysis(model, modes=12)
+    vert = cantilever.vertical_bending_modes(modal)
+    ratios = vert[:4] / vert[0]
+    np.testing.assert_allclose(ratios, [1.0, 6.267, 17.547, 34.386], rtol=0.03)
+    assert len(vert) < len(modal.frequencies_hz[(modal.shapes[..., 2] ** 2).sum(1) /
+                                               (modal.shapes ** 2).sum((1, 2)) > 0.6])

@@ -64,6 +64,7 @@ class ModalResult:
     frequencies_hz: np.ndarray
     omega: np.ndarray
     shapes: np.ndarray
+    coords: np.ndarray | None = None
 
 
 def tie_matrix(node_count: int, pairs) -> tuple[sp.csr_matrix, np.ndarray]:
@@ -112,25 +113,32 @@ def modal_analysis(model, modes: int = 6, sigma: float | None = None, K=None, ti
     if P is not None:
         full = (P @ full.T).T
     omega = np.sqrt(vals)
-    return ModalResult(omega / (2 * np.pi), omega, full.reshape(k, model.node_count, 3))
+    return ModalResult(omega / (2 * np.pi), omega, full.reshape(k, model.node_count, 3), model.coords)
 
 
-def bending_modes(result: ModalResult, axis: int = 2, share: float = 0.6) -> np.ndarray:
-    """Frequencies [Hz] of the modes whose motion is mostly along ``axis`` (z: bending in the x–z plane)."""
-    s = (result.shapes[..., axis] ** 2).sum(axis=1) / np.maximum((result.shapes**2).sum(axis=(1, 2)), 1e-300)
-    return result.frequencies_hz[s > share]
+def bending_modes(result: ModalResult, axis: int = 2, share: float = 0.6, along: int = 0, across: int = 1,
+                  torsion_share: float = 0.5) -> np.ndarray:
+    """Frequencies [Hz] of the bending modes in the plane (along, axis): motion mostly along ``axis`` (z), and not
+    a torsion mode about ``along`` (x), whose ``axis`` motion is odd across the width (``across``, y).
 
-
-def max_frequency(model, K=None) -> float:
-    """ω_max of the assembled system [rad/s] (largest eigenvalue of M^{-½} K M^{-½} on the free dofs)."""
-    K = assemble_stiffness(model) if K is None else K
-    free = free_dofs(model)
-    s = sp.diags(1.0 / np.sqrt(lumped_mass_vector(model)[free]))
-    A = s @ K[free][:, free] @ s
-    lam = spla.eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-8)[0]
-    return float(np.sqrt(lam))
-
-
-def critical_time_step(model) -> float:
-    """True critical step 2/ω_max of the undamped assembled system [s] (the element estimate bounds it below)."""
-    return 2.0 / max_frequency(model)
+    The torsion test needs the node coordinates (``ModalResult.coords``): per cross-section (nodes at the same
+    ``along`` coordinate) the part of u_axis linear in the ``across`` coordinate is the torsion; a mode with more
+    than ``torsion_share`` of its u_axis² there is left out.
+    """
+    u = result.shapes[..., axis]
+    s = (u**2).sum(axis=1) / np.maximum((result.shapes**2).sum(axis=(1, 2)), 1e-300)
+    keep = s > share
+    if result.coords is not None:
+        x = result.coords[:, along]
+        y = result.coords[:, across]
+        scale = max(float(np.ptp(result.coords)), 1e-300)
+        _, section = np.unique(np.round(x / (1e-9 * scale)), return_inverse=True)
+        count = np.bincount(section)
+        dy = y - (np.bincount(section, y) / count)[section]
+        norm = np.bincount(section, dy * dy)
+        for k in np.flatnonzero(keep):
+            moment = np.bincount(section, u[k] * dy)
+            odd = np.sum(np.divide(moment**2, norm, out=np.zeros_like(norm), where=norm > 0))
+            if odd > torsion_share * np.sum(u[k] ** 2):
+                keep[k] = False
+    return result.frequencies_hz[keep]
