@@ -142,3 +142,18 @@ def bending_modes(result: ModalResult, axis: int = 2, share: float = 0.6, along:
             if odd > torsion_share * np.sum(u[k] ** 2):
                 keep[k] = False
     return result.frequencies_hz[keep]
+
+
+def max_frequency(model, K=None) -> float:
+    """ω_max of the assembled system [rad/s] (largest eigenvalue of M^{-½} K M^{-½} on the free dofs)."""
+    K = assemble_stiffness(model) if K is None else K
+    free = free_dofs(model)
+    s = sp.diags(1.0 / np.sqrt(lumped_mass_vector(model)[free]))
+    A = s @ K[free][:, free] @ s
+    lam = spla.eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-8)[0]
+    return float(np.sqrt(lam))
+
+
+def critical_time_step(model) -> float:
+    """True critical step 2/ω_max of the undamped assembled system [s] (the element estimate bounds it below)."""
+    return 2.0 / max_frequency(model)
