@@ -57,24 +57,7 @@ def two_bars_scene(quick):
     k_elem = two_bars.BAR.E * (two_bars.SIDE**2 / 4) / (two_bars.L / nx)
 
     def build(method, penalty=0.0):
-        mesh_model = two_bars.build_model(nx)
-        if method == "kinematic":
-            return mesh_model
-        # rebuild with the penalty method on the same crack
-        from warpcrack.mesh import Layer, box_mesh
-
-        mesh = box_mesh(2 * two_bars.L, two_bars.SIDE, [Layer(two_bars.SIDE, 1, "bars", two_bars.BAR)], 2 * nx, 1)
-        mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="x", value=two_bars.L), name="joint",
-                                     allow_separation=True)
-        b = mesh.to_builder(element="hex8r")
-        b.fix(np.arange(mesh.points.shape[0]), dofs="yz")
-        cx = mesh.points[mesh.cells].mean(axis=1)[:, 0]
-        b.add_node_set("left", np.unique(mesh.cells[cx < two_bars.L]))
-        b.add_node_set("right", np.unique(mesh.cells[cx > two_bars.L]))
-        b.set_initial_velocity((0.5 * two_bars.V_REL, 0, 0), nodes="left")
-        b.set_initial_velocity((-0.5 * two_bars.V_REL, 0, 0), nodes="right")
-        b.add_crack_contact(crack, method="penalty", penalty=penalty)
-        return b.finalize("cpu")
+        return two_bars.build_model(nx, method=method, penalty=penalty)
 
     lam, mu = two_bars.BAR.lame
     c = np.sqrt((lam + 2 * mu) / two_bars.BAR.rho)

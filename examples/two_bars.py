@@ -23,7 +23,7 @@ L, SIDE, V_REL = 0.1, 0.01, 10.0
 BAR = wc.Isotropic(2e11, 0.3, 8000.0, name="steel")
 
 
-def build_model(nx=50, element="hex8r", device="cpu", weighting="balanced"):
+def build_model(nx=50, element="hex8r", device="cpu", weighting="balanced", method="kinematic", penalty=0.0):
     mesh = box_mesh(2 * L, SIDE, [Layer(SIDE, 1, "bars", BAR)], 2 * nx, 1)
     mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="x", value=L), name="joint", allow_separation=True)
     builder = mesh.to_builder(element=element)
@@ -35,7 +35,7 @@ def build_model(nx=50, element="hex8r", device="cpu", weighting="balanced"):
     builder.add_node_set("right", right)
     builder.set_initial_velocity((0.5 * V_REL, 0.0, 0.0), nodes="left")
     builder.set_initial_velocity((-0.5 * V_REL, 0.0, 0.0), nodes="right")
-    builder.add_crack_contact(crack, weighting=weighting)
+    builder.add_crack_contact(crack, weighting=weighting, method=method, penalty=penalty)
     return builder.finalize(device)
 
 
