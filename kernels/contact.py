@@ -14,10 +14,11 @@ are iterated (projected Jacobi, λ ≥ 0: no adhesion) until the residual penetr
 
 import warp as wp
 
+from . import MODULE_OPTIONS
 from .energy import E_KINETIC, W_CONTACT, W_FRICTION
 from .integrate import CLOCK_DT_NEXT, CLOCK_DT_PREV, CLOCK_STEP
 
-wp.set_module_options({"enable_backward": False})
+wp.set_module_options(MODULE_OPTIONS)
 
 CANDIDATES_MAX = wp.constant(16)  # candidate master faces per slave node (pair-buffer capacity)
 

@@ -5,7 +5,9 @@ The solver zeroes the array before a step that reports energies; the kernels add
 
 import warp as wp
 
-wp.set_module_options({"enable_backward": False})
+from . import MODULE_OPTIONS
+
+wp.set_module_options(MODULE_OPTIONS)
 
 # Slot indices into the energy array [J] (ALLKE, ALLIE, ALLAE, ALLVD, contact, ALLFD, ALLWK).
 E_KINETIC = wp.constant(0)  # ½ Σ m v_{n-½}·v_{n+½}: the kinetic energy the central-difference scheme conserves

@@ -5,15 +5,24 @@ Per element, from its distinct shape s (geometry + material, deduplicated at bui
     f_I = V σ(H) b_I                  uniform-strain force
     q_α = Σ_I γ_Iα u_I,  f_I += C_hg Σ_α γ_Iα q_α      hourglass (stiffness form)
 With the viscous form the hourglass force is C_v Σ_α γ_Iα q̇_α and goes to the damping force.
+
+Parallelepiped shapes (every element of a structured box mesh) take a cheaper path with the same result: their nodes
+are x_I = x̄ + J g_I with g_I = (ξ_I, η_I, ζ_I), so b_I = Bᵀ g_I with B = J⁻¹/8 and γ_Iα = Γ_Iα exactly (Γ_α·x = 0).
+All eight moments Σ_I s_I u_I of the node values over the sign patterns s ∈ {1, ξ, η, ζ, ξη, ζξ, ηζ, ξηζ} come out
+of one 3-stage butterfly (24 vector additions, no multiplications):
+    H = [U_ξ U_η U_ζ] B,   q_α = U_α,
+and the nodal forces are the inverse butterfly of the moments (0, Bσ rows, C q_α): 35 % of the flops of the general
+path, with 3 × 3 of shape data instead of 8 × 7.
 """
 
 import functools
 
 import warp as wp
 
+from . import MODULE_OPTIONS
 from .energy import E_HOURGLASS
 
-wp.set_module_options({"enable_backward": False})
+wp.set_module_options(MODULE_OPTIONS)
 
 vec6 = wp.types.vector(length=6, dtype=wp.float32)
 mat66 = wp.types.matrix(shape=(6, 6), dtype=wp.float32)
@@ -34,9 +43,74 @@ def anisotropic_stress(H: wp.mat33, D: mat66) -> wp.mat33:
     return wp.mat33(s[0], s[5], s[4], s[5], s[1], s[3], s[4], s[3], s[2])
 
 
+@wp.func
+def node_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, p3: wp.vec3, p4: wp.vec3, p5: wp.vec3, p6: wp.vec3,
+                 p7: wp.vec3):
+    """Moments Σ_I s_I p_I of eight node values (VTK order) over the sign patterns of the reference nodes.
+
+    Returns the linear moments as the columns of a matrix [U_ξ U_η U_ζ] and the hourglass moments
+    (U_ηζ, U_ζξ, U_ξη, U_ξηζ) in the order of the F&B base vectors Γ_α (``warpcrack.elements.HOURGLASS_BASE``).
+    The node values enter first as differences (p_1 − p_0, ...), so a translating element cancels exactly.
+    """
+    # ξ stage on the node pairs that differ in ξ only: (0,1), (3,2), (4,5), (7,6)
+    a0 = p0 + p1
+    a1 = p1 - p0
+    a2 = p3 + p2
+    a3 = p2 - p3
+    a4 = p4 + p5
+    a5 = p5 - p4
+    a6 = p7 + p6
+    a7 = p6 - p7
+    # η stage
+    b0 = a0 + a2
+    b2 = a2 - a0
+    b1 = a1 + a3
+    b3 = a3 - a1
+    b4 = a4 + a6
+    b6 = a6 - a4
+    b5 = a5 + a7
+    b7 = a7 - a5
+    # ζ stage (the constant moment b0 + b4 is not needed)
+    u_xi = b1 + b5
+    u_eta = b2 + b6
+    u_zeta = b4 - b0
+    u_xi_eta = b3 + b7
+    u_zeta_xi = b5 - b1
+    u_eta_zeta = b6 - b2
+    u_xyz = b7 - b3
+    lin = wp.matrix_from_cols(u_xi, u_eta, u_zeta)
+    return lin, u_eta_zeta, u_zeta_xi, u_xi_eta, u_xyz
+
+
+@wp.func
+def node_values(c_xi: wp.vec3, c_eta: wp.vec3, c_zeta: wp.vec3, c_eta_zeta: wp.vec3, c_zeta_xi: wp.vec3,
+                c_xi_eta: wp.vec3, c_xyz: wp.vec3):
+    """f_I = Σ_s s_I c_s: node values (VTK order) from their moments (no constant part): the inverse butterfly."""
+    # ζ stage
+    b0 = -c_zeta
+    b4 = c_zeta
+    b1 = c_xi - c_zeta_xi
+    b5 = c_xi + c_zeta_xi
+    b2 = c_eta - c_eta_zeta
+    b6 = c_eta + c_eta_zeta
+    b3 = c_xi_eta - c_xyz
+    b7 = c_xi_eta + c_xyz
+    # η stage
+    a0 = b0 - b2
+    a2 = b0 + b2
+    a1 = b1 - b3
+    a3 = b1 + b3
+    a4 = b4 - b6
+    a6 = b4 + b6
+    a5 = b5 - b7
+    a7 = b5 + b7
+    # ξ stage, back to VTK order
+    return a0 - a1, a0 + a1, a2 + a3, a2 - a3, a4 - a5, a4 + a5, a6 + a7, a6 - a7
+
+
 @functools.cache
 def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool, beta_damping: bool,
-                                     bulk_viscosity: bool, energy: bool):
+                                     bulk_viscosity: bool, energy: bool, parallelepiped: bool = False):
     """Force kernel for hex8R, specialised at build time (DESIGN §2.4).
 
     Args:
@@ -45,10 +119,12 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
         beta_damping: Add the stiffness-proportional Rayleigh force β K v to the damping force.
         bulk_viscosity: Add the linear bulk-viscosity pressure to the damping force.
         energy: Add the stiffness-form hourglass energy into the energy array.
+        parallelepiped: Every shape of the block is a parallelepiped: moments by the butterfly, ``shape_b`` holds
+            one B = J⁻¹/8 per shape (shape (S, 3) of rows) and ``shape_gamma`` is not read.
     """
     need_velocity = viscous_hourglass or beta_damping or bulk_viscosity
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
     def eval_hex8r_internal_force(
         # Model:
         elem_nodes: wp.array2d(dtype=wp.int32),
@@ -81,26 +157,43 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
         r1 = wp.vec3(0.0)
         r2 = wp.vec3(0.0)
         r3 = wp.vec3(0.0)
-        # Σ_I b_I = 0 and Σ_I γ_Iα = 0, so displacements relative to node 0 give the same H and q with less
-        # float32 cancellation when the element mostly translates.
-        u_ref = u[elem_nodes[e, 0]]
-        for I in range(8):
-            node = elem_nodes[e, I]
-            b_I = shape_b[s, I]
-            g_I = shape_gamma[s, I]
-            u_I = u[node] - u_ref
-            H += wp.outer(u_I, b_I)
-            q0 += g_I[0] * u_I
-            q1 += g_I[1] * u_I
-            q2 += g_I[2] * u_I
-            q3 += g_I[3] * u_I
+        if wp.static(parallelepiped):
+            n0 = elem_nodes[e, 0]
+            n1 = elem_nodes[e, 1]
+            n2 = elem_nodes[e, 2]
+            n3 = elem_nodes[e, 3]
+            n4 = elem_nodes[e, 4]
+            n5 = elem_nodes[e, 5]
+            n6 = elem_nodes[e, 6]
+            n7 = elem_nodes[e, 7]
+            B = wp.matrix_from_rows(shape_b[s, 0], shape_b[s, 1], shape_b[s, 2])
+            U, q0, q1, q2, q3 = node_moments(u[n0], u[n1], u[n2], u[n3], u[n4], u[n5], u[n6], u[n7])
+            H = U * B
             if wp.static(need_velocity):
-                v_I = v_half[node]
-                Hv += wp.outer(v_I, b_I)
-                r0 += g_I[0] * v_I
-                r1 += g_I[1] * v_I
-                r2 += g_I[2] * v_I
-                r3 += g_I[3] * v_I
+                V, r0, r1, r2, r3 = node_moments(v_half[n0], v_half[n1], v_half[n2], v_half[n3], v_half[n4],
+                                                 v_half[n5], v_half[n6], v_half[n7])
+                Hv = V * B
+        else:
+            # Σ_I b_I = 0 and Σ_I γ_Iα = 0, so displacements relative to node 0 give the same H and q with less
+            # float32 cancellation when the element mostly translates.
+            u_ref = u[elem_nodes[e, 0]]
+            for I in range(8):
+                node = elem_nodes[e, I]
+                b_I = shape_b[s, I]
+                g_I = shape_gamma[s, I]
+                u_I = u[node] - u_ref
+                H += wp.outer(u_I, b_I)
+                q0 += g_I[0] * u_I
+                q1 += g_I[1] * u_I
+                q2 += g_I[2] * u_I
+                q3 += g_I[3] * u_I
+                if wp.static(need_velocity):
+                    v_I = v_half[node]
+                    Hv += wp.outer(v_I, b_I)
+                    r0 += g_I[0] * v_I
+                    r1 += g_I[1] * v_I
+                    r2 += g_I[2] * v_I
+                    r3 += g_I[3] * v_I
 
         vol = shape_volume[s]
         if wp.static(orthotropic):
@@ -149,14 +242,38 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
                 dq3 += C * r3
             sigma_d = vol * sigma_d
 
-        for I in range(8):
-            node = elem_nodes[e, I]
-            b_I = shape_b[s, I]
-            g_I = shape_gamma[s, I]
-            f = sigma * b_I + g_I[0] * hq0 + g_I[1] * hq1 + g_I[2] * hq2 + g_I[3] * hq3
-            wp.atomic_add(f_int, node, f)
+        if wp.static(parallelepiped):
+            # f_I = σ b_I + Σ_α Γ_Iα C q_α: moments (Bσ)_row k for ξ, η, ζ and hq_α for the hourglass patterns
+            P = B * sigma
+            f0, f1, f2, f3, f4, f5, f6, f7 = node_values(P[0], P[1], P[2], hq0, hq1, hq2, hq3)
+            wp.atomic_add(f_int, n0, f0)
+            wp.atomic_add(f_int, n1, f1)
+            wp.atomic_add(f_int, n2, f2)
+            wp.atomic_add(f_int, n3, f3)
+            wp.atomic_add(f_int, n4, f4)
+            wp.atomic_add(f_int, n5, f5)
+            wp.atomic_add(f_int, n6, f6)
+            wp.atomic_add(f_int, n7, f7)
             if wp.static(need_velocity):
-                fd = sigma_d * b_I + g_I[0] * dq0 + g_I[1] * dq1 + g_I[2] * dq2 + g_I[3] * dq3
-                wp.atomic_add(f_damp, node, fd)
+                Pd = B * sigma_d
+                d0, d1, d2, d3, d4, d5, d6, d7 = node_values(Pd[0], Pd[1], Pd[2], dq0, dq1, dq2, dq3)
+                wp.atomic_add(f_damp, n0, d0)
+                wp.atomic_add(f_damp, n1, d1)
+                wp.atomic_add(f_damp, n2, d2)
+                wp.atomic_add(f_damp, n3, d3)
+                wp.atomic_add(f_damp, n4, d4)
+                wp.atomic_add(f_damp, n5, d5)
+                wp.atomic_add(f_damp, n6, d6)
+                wp.atomic_add(f_damp, n7, d7)
+        else:
+            for I in range(8):
+                node = elem_nodes[e, I]
+                b_I = shape_b[s, I]
+                g_I = shape_gamma[s, I]
+                f = sigma * b_I + g_I[0] * hq0 + g_I[1] * hq1 + g_I[2] * hq2 + g_I[3] * hq3
+                wp.atomic_add(f_int, node, f)
+                if wp.static(need_velocity):
+                    fd = sigma_d * b_I + g_I[0] * dq0 + g_I[1] * dq1 + g_I[2] * dq2 + g_I[3] * dq3
+                    wp.atomic_add(f_damp, node, fd)
 
     return eval_hex8r_internal_force

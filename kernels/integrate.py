@@ -8,10 +8,11 @@ import functools
 
 import warp as wp
 
+from . import MODULE_OPTIONS
 from .amplitude import amplitude_value
 from .energy import E_KINETIC, E_KINETIC_NODAL, E_STRAIN, W_CONTACT, W_DAMPING, W_EXTERNAL
 
-wp.set_module_options({"enable_backward": False})
+wp.set_module_options(MODULE_OPTIONS)
 
 CLOCK_TIME = wp.constant(0)
 CLOCK_DT_PREV = wp.constant(1)
@@ -52,18 +53,21 @@ def nodal_external_force(
 
 
 @functools.cache
-def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool, contact: int = 0):
+def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool, contact: int = 0,
+                                        damping: bool = True):
     """Nodal update kernel, specialised at build time (DESIGN §2.4).
 
     Args:
         energy: Also add this step's kinetic, strain and work terms (values at t_n) into the energy array.
         alpha_damping: Include the mass-proportional Rayleigh force α m v_{n−½}.
         gravity: Include the body force m g.
+        damping: Some damping force exists (α, β, bulk viscosity or viscous hourglass); without it f_damp and the
+            damping work are neither read nor written.
         contact: ``CONTACT_NONE``, ``CONTACT_KINEMATIC`` (this update is the predictor, DESIGN §1.8 step 1) or
             ``CONTACT_PENALTY``.
     """
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
     def integrate_central_difference(
         # Model:
         mass: wp.array(dtype=wp.float32),
@@ -102,12 +106,16 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
         dt_next = wp.float32(clock[CLOCK_DT_NEXT])
         m = mass[i]
 
-        f_e = nodal_external_force(i, t, load_offsets, load_force, load_amplitude, amp_kind, amp_params,
-                                   table_t, table_v)
+        f_e = wp.vec3(0.0)
+        if load_offsets[i + 1] > load_offsets[i]:  # few nodes are loaded
+            f_e = nodal_external_force(i, t, load_offsets, load_force, load_amplitude, amp_kind, amp_params,
+                                       table_t, table_v)
         if wp.static(gravity):
             f_e += m * gravity_accel
         v_old = v_half[i]
-        f_d = f_damp[i]
+        f_d = wp.vec3(0.0)
+        if wp.static(damping):
+            f_d = f_damp[i]
         if wp.static(alpha_damping):
             f_d += alpha * m * v_old
         f_i = f_int[i]
@@ -117,7 +125,8 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
             f_contact[i] = wp.vec3(0.0)
 
         # DESIGN §1.2 E2, E3: a_n = M⁻¹(f_ext − f_int − f_damp); v_{n+½} = v_{n−½} + ½(Δt_n + Δt_{n+1}) a_n
-        acc = (f_e - f_i - f_d + f_c) / m
+        inv_m = wp.float32(1.0) / m
+        acc = (f_e - f_i - f_d + f_c) * inv_m
         if dt_prev == wp.float32(0.0):
             # first increment: the state holds v_0; v_{−½} = v_0 − ½Δt a_0 makes it a regular step (and keeps
             # the discrete energy identity), giving v_{½} = v_0 + ½Δt a_0
@@ -154,21 +163,27 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
             wp.atomic_add(energy_out, E_KINETIC_NODAL, wp.float64(wp.float32(0.5) * m * wp.dot(v_n, v_n)))
             wp.atomic_add(energy_out, E_STRAIN, wp.float64(wp.float32(0.5) * wp.dot(u_old, f_i)))
             wp.atomic_add(energy_out, W_EXTERNAL, w_ext[i] + wp.float64(wp.dot(f_e, du_before)))
-            wp.atomic_add(energy_out, W_DAMPING, w_damp[i] + wp.float64(wp.dot(f_d, du_before)))
+            if wp.static(damping):
+                wp.atomic_add(energy_out, W_DAMPING, w_damp[i] + wp.float64(wp.dot(f_d, du_before)))
             if wp.static(contact == CONTACT_PENALTY):
                 wp.atomic_add(energy_out, W_CONTACT, -(w_contact[i] + wp.float64(wp.dot(f_c, du_before))))
-        w_ext[i] = w_ext[i] + wp.float64(wp.dot(f_e, du))
-        w_damp[i] = w_damp[i] + wp.float64(wp.dot(f_d, du))
+        # most nodes carry no external force: their work stays zero without a float64 read-modify-write
+        if f_e[0] != 0.0 or f_e[1] != 0.0 or f_e[2] != 0.0:
+            w_ext[i] = w_ext[i] + wp.float64(wp.dot(f_e, du))
+        if wp.static(damping):
+            w_damp[i] = w_damp[i] + wp.float64(wp.dot(f_d, du))
         if wp.static(contact == CONTACT_PENALTY):
             w_contact[i] = w_contact[i] + wp.float64(wp.dot(f_c, du))
         if wp.static(contact == CONTACT_KINEMATIC):
             f_ext_n[i] = f_e
-            f_damp_n[i] = f_d
+            if wp.static(damping):
+                f_damp_n[i] = f_d
 
         u[i] = u_new
         v_half[i] = v_new
         a[i] = acc
         f_int[i] = wp.vec3(0.0)
-        f_damp[i] = wp.vec3(0.0)
+        if wp.static(damping):
+            f_damp[i] = wp.vec3(0.0)
 
     return integrate_central_difference

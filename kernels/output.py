@@ -2,9 +2,10 @@
 
 import warp as wp
 
+from . import MODULE_OPTIONS
 from .integrate import CLOCK_DT_NEXT
 
-wp.set_module_options({"enable_backward": False})
+wp.set_module_options(MODULE_OPTIONS)
 
 
 @wp.kernel

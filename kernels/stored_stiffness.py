@@ -9,7 +9,9 @@ import functools
 
 import warp as wp
 
-wp.set_module_options({"enable_backward": False})
+from . import MODULE_OPTIONS
+
+wp.set_module_options(MODULE_OPTIONS)
 
 
 @functools.cache
@@ -18,7 +20,7 @@ def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk
     dof_count = 3 * node_count
     vec_e = wp.types.vector(length=dof_count, dtype=wp.float64)
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
     def eval_stored_stiffness_force(
         # Model:
         elem_nodes: wp.array2d(dtype=wp.int32),

@@ -23,6 +23,9 @@ log = logging.getLogger(__name__)
 
 _DOF_BITS = {"x": 1, "y": 2, "z": 4}
 _SHAPE_TOLERANCE = 1e-7  # relative to an element's size: elements closer than this share one stored shape
+# largest |γ_Iα − Γ_Iα| (|Γ| = 1) for a hex8R shape to count as a parallelepiped (the butterfly kernel, where
+# γ = Γ exactly): the float32 resolution of the stored γ
+_PARALLELEPIPED_TOLERANCE = 1e-7
 _DEGENERATE = 1e-10  # det J ≤ this × (hex: (size/2)³, tet: size³) is a flat or collapsed element, not a real one
 _COINCIDENT = 1e-6  # relative to the smallest element size: nodes closer than this lie at the same place
 _OVERCLOSURE = 1e-3  # relative to the local face size: an initial crack-face overlap deeper than this is reported
@@ -91,6 +94,7 @@ class ElementBlock:
     elem_shape: np.ndarray | None = None
     shape_K: np.ndarray | None = None
     shape_dt: np.ndarray | None = None
+    parallelepiped: bool = False  # hex8R: every shape is a parallelepiped (butterfly force kernel, DESIGN §2.4)
     device_arrays: dict = dataclasses.field(default_factory=dict)
 
     @property
@@ -222,6 +226,12 @@ class Model:
 
     def total_mass(self) -> float:
         return float(self.mass_host.sum())
+
+    @property
+    def has_damping(self) -> bool:
+        """Whether any damping force exists: Rayleigh α or β, bulk viscosity, or a viscous-hourglass block."""
+        return (self.alpha > 0.0 or self.beta > 0.0 or self.bulk_viscosity > 0.0
+                or any(b.kind == "hex8r" and b.hourglass == "viscous" for b in self.blocks))
 
 
 def _node_ids(value, where: str) -> np.ndarray:
@@ -917,6 +927,7 @@ def _prepare_block(b: ElementBlock, coords: np.ndarray, model: Model):
     arrays = {"V": V, "grad": grad, "c_d": c_d}
     if b.kind == "hex8r":
         arrays["gamma"] = el.hourglass_vectors(Xs, grad)
+        b.parallelepiped = bool(np.abs(arrays["gamma"] - el.HOURGLASS_BASE).max() <= _PARALLELEPIPED_TOLERANCE)
         if b.hourglass == "stiffness":
             arrays["C_hg"] = el.hex8r_hourglass_stiffness(V, grad, D, b.hourglass_kappa)
         else:
@@ -938,10 +949,14 @@ def _upload_model(model, blocks, mass, mask, bc_vel, bc_amp, v0):
         s = b._shape_data
         rho, cd = b.material.rho, s["c_d"]
         bulk = model.bulk_viscosity * rho * cd * np.cbrt(s["V"])  # b1 ρ c_d L_e [Pa·s]
+        grad = s["grad"]
+        if b.parallelepiped:
+            # b_I = Bᵀ g_I with B = (1/8) Σ_I g_I ⊗ b_I = J⁻¹/8: three rows per shape instead of eight b_I
+            grad = np.einsum("Ik,nIj->nkj", el.HEX8_XI, grad) / 8.0
         d = {
             "elem_nodes": wp.array(b.connectivity.astype(np.int32), dtype=wp.int32),
             "elem_shape": wp.array(b.elem_shape, dtype=wp.int32),
-            "shape_b": wp.array(s["grad"].astype(f32), dtype=wp.vec3),
+            "shape_b": wp.array(grad.astype(f32), dtype=wp.vec3),
         }
         if b.kind == "hex8r":
             lam_mu = (b.material.lame if isinstance(b.material, Isotropic) else (0.0, 0.0))

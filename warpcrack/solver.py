@@ -72,7 +72,7 @@ class ExplicitSolver:
             if b.kind == "hex8r":
                 kernel = eval_hex8r_internal_force_kernel(
                     orthotropic=not b.material.isotropic, viscous_hourglass=b.hourglass == "viscous",
-                    beta_damping=beta_on, bulk_viscosity=bulk_on, energy=energy)
+                    beta_damping=beta_on, bulk_viscosity=bulk_on, energy=energy, parallelepiped=b.parallelepiped)
                 inputs = [d["elem_nodes"], d["elem_shape"], d["shape_b"], d["shape_gamma"], d["shape_volume"],
                           d["shape_hourglass"], d["shape_lame"], d["shape_D"], d["shape_bulk"], float(m.beta),
                           s.u, s.v_half]
@@ -91,7 +91,7 @@ class ExplicitSolver:
         cmds = self._element_launches(energy)
         kernel = integrate_central_difference_kernel(
             energy=energy, alpha_damping=m.alpha > 0.0, gravity=bool(np.any(m.gravity != 0.0)),
-            contact=self._contact_mode)
+            contact=self._contact_mode, damping=m.has_damping)
         cmds.append(wp.launch(
             kernel, dim=m.node_count,
             inputs=[m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, wp.vec3(*m.gravity.tolist()), float(m.alpha),
