@@ -5,6 +5,10 @@ in the middle of the beam. For each fraction: the step time with and without con
 both), the element-force kernel alone, and the contact share. A crack that is closed and static costs the search
 and one pass; a breathing crack costs the iterations too, so the beam is struck first and timed in free vibration.
 
+Two timings per model: the bare increment (``ExplicitSolver.step`` and the clock, as in ``throughput.py``), and
+``Simulation.run`` with the headline scene's outputs (history every 2e-5 s, energy every 1e-4 s, the divergence
+check every 20 steps; no files), where contact adds its contact.csv row (resultants) on each sampling step.
+
     python benchmarks/contact_overhead.py --fractions 0.1 0.2 0.5 --json out.json
 """
 
@@ -37,11 +41,18 @@ def build(fraction, contact, nx, ny, mu, device):
     return b.finalize(device), beam
 
 
-def time_steps(sim, steps, repeats=3):
+def time_steps(sim, steps, bare: bool, repeats=3):
+    """Best of ``repeats`` per-step wall times [s]: bare increments, or ``Simulation.run`` with its outputs."""
     best = np.inf
+    solver = sim.solver
     for _ in range(repeats):
         t0 = time.perf_counter()
-        sim.run(steps=steps)
+        if bare:
+            for _ in range(steps):
+                solver.step(energy=False)
+                solver.advance_clock()
+        else:
+            sim.run(steps=steps)
         wp.synchronize_device(sim.model.device)
         best = min(best, (time.perf_counter() - t0) / steps)
     return best
@@ -69,27 +80,35 @@ def main(argv=None):
     args = p.parse_args(argv)
     wp.config.log_level = 30
     records = []
-    print(f"{'crack':>6s} {'elements':>8s} {'slaves':>6s} {'no-contact µs':>13s} {'contact µs':>10s} "
-          f"{'elements µs':>11s} {'extra/step':>10s} {'extra/elem-force':>16s} {'active pairs':>12s}")
+    print(f"device {args.device}, hex8i, layers {args.nx}x{args.ny}, μ = {args.mu}; times per step in µs "
+          f"(bare increment | run with the headline's outputs)")
+    print(f"{'crack':>6s} {'elements':>8s} {'slaves':>6s} {'no-contact':>10s} {'contact':>8s} {'elements':>8s} "
+          f"{'extra':>6s} {'run: no-contact':>15s} {'contact':>8s} {'extra':>6s} {'active pairs':>12s}")
     for fr in args.fractions:
-        times = {}
+        times, runs = {}, {}
         for contact in (False, True):
             model, beam = build(fr, contact, args.nx, args.ny, args.mu, args.device)
-            sim = wc.Simulation(model, progress=False, energy_interval=1e9, check_interval=10**9)
+            sim = wc.Simulation(model, progress=False, history_sets=["sensor_tip"], history_interval=2e-5,
+                                energy_interval=1e-4)
             sim.run(t_end=1.5e-4)  # strike, then time the free vibration with a breathing crack
-            times[contact] = time_steps(sim, args.steps)
+            times[contact] = time_steps(sim, args.steps, bare=True)
+            runs[contact] = time_steps(sim, args.steps, bare=False)
             if contact:
                 active = sim.solver.contact.last.get("active", 0)
                 slaves = sum(d.count for d in sim.solver.contact.directions)
                 elem = element_kernel_time(sim)
         extra = times[True] - times[False]
+        extra_run = runs[True] - runs[False]
         rec = {"crack_fraction": fr, "elements": model.element_count, "slave_nodes": slaves,
                "step_no_contact_s": times[False], "step_contact_s": times[True], "element_force_s": elem,
                "contact_extra_per_step": extra / times[False], "contact_extra_per_element_force": extra / elem,
+               "run_step_no_contact_s": runs[False], "run_step_contact_s": runs[True],
+               "run_contact_extra_per_step": extra_run / runs[False],
                "active_pairs_last_step": active, "device": args.device, "mu": args.mu}
         records.append(rec)
-        print(f"{fr:6.0%} {model.element_count:8d} {slaves:6d} {times[False] * 1e6:13.1f} {times[True] * 1e6:10.1f} "
-              f"{elem * 1e6:11.1f} {extra / times[False]:10.0%} {extra / elem:16.0%} {active:12d}")
+        print(f"{fr:6.0%} {model.element_count:8d} {slaves:6d} {times[False] * 1e6:10.1f} {times[True] * 1e6:8.1f} "
+              f"{elem * 1e6:8.1f} {extra / times[False]:6.0%} {runs[False] * 1e6:15.1f} {runs[True] * 1e6:8.1f} "
+              f"{extra_run / runs[False]:6.0%} {active:12d}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"records": records, "machine": {"cpu": platform.processor() or platform.machine(),

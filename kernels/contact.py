@@ -33,7 +33,10 @@ STAT_SLOTS = 8
 ISTAT_ACTIVE = wp.constant(0)  # constraints with δ > 0 or λ > 0
 ISTAT_OVERFLOW = wp.constant(1)  # slaves whose candidate list overflowed
 ISTAT_PAIRED = wp.constant(2)  # slaves with at least one candidate face
-ISTAT_SLOTS = 4
+ISTAT_REBUILD = wp.constant(3)  # the one-launch increment stopped: the candidates are stale (see contact_increment)
+ISTAT_ITERATIONS = wp.constant(4)  # normal passes the one-launch increment used
+ISTAT_NONCONVERGED = wp.constant(5)  # 1: the one-launch increment stopped at the iteration cap
+ISTAT_SLOTS = 8
 
 
 @wp.func
@@ -139,9 +142,26 @@ def project_on_face(p: wp.vec3, x_a: wp.vec3, x_b: wp.vec3, x_c: wp.vec3, x_d: w
         bc = closest_point_triangle(p, x_a, x_b, x_c)
         n = wp.normalize(wp.cross(x_b - x_a, x_c - x_a))
         return wp.vec4(bc[0], bc[1], bc[2], 0.0), n
-    xi = wp.float32(0.0)
-    eta = wp.float32(0.0)
-    for it in range(6):
+    # start at the face node closest to p: a slave on a node of the master face (conforming cracks: the twin
+    # node) is then found in one step, others in two or three
+    xi = wp.float32(-1.0)
+    eta = wp.float32(-1.0)
+    d_best = wp.length_sq(x_a - p)
+    d = wp.length_sq(x_b - p)
+    if d < d_best:
+        d_best = d
+        xi = 1.0
+        eta = -1.0
+    d = wp.length_sq(x_c - p)
+    if d < d_best:
+        d_best = d
+        xi = 1.0
+        eta = 1.0
+    d = wp.length_sq(x_d - p)
+    if d < d_best:
+        xi = -1.0
+        eta = 1.0
+    for it in range(8):
         s = wp.float32(0.25)
         x = s * ((1.0 - xi) * (1.0 - eta) * x_a + (1.0 + xi) * (1.0 - eta) * x_b
                  + (1.0 + xi) * (1.0 + eta) * x_c + (1.0 - xi) * (1.0 + eta) * x_d)
@@ -284,373 +304,504 @@ def overclosure_allowance(s: int, reference_penetration: wp.float32, tolerance_l
     return overclosure[s] * wp.max(1.0 - step / overclosure_steps, 0.0)
 
 
-@wp.kernel
-def predict_crack_contact(
-    # Model:
-    slave_nodes: wp.array(dtype=wp.int32),
-    faces: wp.array(dtype=wp.vec4i),
-    face_is_quad: wp.array(dtype=wp.int32),
-    x0: wp.array(dtype=wp.vec3),
-    mass: wp.array(dtype=wp.float32),
-    bc_mask: wp.array(dtype=wp.int32),
-    tolerance_length: wp.array(dtype=wp.float32),
-    overclosure_steps: wp.float32,
-    clock: wp.array(dtype=wp.float64),
-    # Data in:
-    u_pred: wp.array(dtype=wp.vec3),
-    candidates: wp.array2d(dtype=wp.int32),
-    candidate_count: wp.array(dtype=wp.int32),
-    u_at_build: wp.array(dtype=wp.vec3),
-    centroids: wp.array(dtype=wp.vec3),
-    face_reach: wp.array(dtype=wp.float32),
-    # Data in/out:
-    overclosure: wp.array(dtype=wp.float32),
-    c_slot: wp.array(dtype=wp.int32),
-    # Out:
-    c_face: wp.array(dtype=wp.vec4i),
-    c_weight: wp.array(dtype=wp.vec4),
-    c_normal: wp.array(dtype=wp.vec3),
-    c_gap: wp.array(dtype=wp.float32),
-    c_w: wp.array(dtype=wp.float32),
-    c_lambda: wp.array(dtype=wp.float32),
-    c_friction: wp.array(dtype=wp.vec3),
-    stats: wp.array(dtype=wp.float32),
-    istats: wp.array(dtype=wp.int32),
-):
-    """DESIGN §1.8 step 2: pair each slave with its closest candidate face in the predicted configuration.
+DIRECTION_FACES = wp.constant(0)  # master: a face set (a crack face)
+DIRECTION_PLANE = wp.constant(1)  # master: a rigid analytical plane
+
+
+@wp.struct
+class ContactDirection:
+    """One slave set against one master (DESIGN §2.2 'Contacts'): its fixed data and per-step constraint buffers.
+
+    A constraint s is slave node ``slaves[s]`` against face ``c_face[s]`` (master nodes, −1 padded; −2 marks a rigid
+    plane) with shape weights ``c_weight``, unit normal ``c_normal``, gap offset ``c_gap`` (the overclosure still
+    tolerated, minus the plane offset for planes), inverse effective mass ``c_w``, normal force ``c_lambda`` [N],
+    friction force ``c_friction`` [N] and ``c_partner``, its mirror constraint in the other direction of a
+    balanced pair (−1: none).
+    """
+
+    kind: int  # DIRECTION_FACES or DIRECTION_PLANE
+    count: int  # slave nodes
+    mirror: int  # index of the other direction of a balanced pair in the system's direction array, −1 none
+    partition: wp.float32  # ½ balanced, 1 master–slave
+    mu: wp.float32
+    overclosure_steps: wp.float32
+    plane_point: wp.vec3
+    plane_normal: wp.vec3
+    slaves: wp.array(dtype=wp.int32)
+    slave_index: wp.array(dtype=wp.int32)  # node → slave (−1)
+    tolerance_length: wp.array(dtype=wp.float32)
+    overclosure: wp.array(dtype=wp.float32)
+    faces: wp.array(dtype=wp.vec4i)
+    face_is_quad: wp.array(dtype=wp.int32)
+    face_reach: wp.array(dtype=wp.float32)
+    centroids: wp.array(dtype=wp.vec3)  # face centroids at the candidate build (the points of the hash grid)
+    face_centre: wp.array(dtype=wp.vec3)  # face centroids in the predicted configuration (this step)
+    candidates: wp.array2d(dtype=wp.int32)
+    candidate_count: wp.array(dtype=wp.int32)
+    u_at_build: wp.array(dtype=wp.vec3)
+    c_slot: wp.array(dtype=wp.int32)
+    c_face: wp.array(dtype=wp.vec4i)
+    c_weight: wp.array(dtype=wp.vec4)
+    c_normal: wp.array(dtype=wp.vec3)
+    c_gap: wp.array(dtype=wp.float32)
+    c_w: wp.array(dtype=wp.float32)
+    c_lambda: wp.array(dtype=wp.float32)
+    c_friction: wp.array(dtype=wp.vec3)
+    c_partner: wp.array(dtype=wp.int32)
+
+
+@wp.struct
+class ContactNodes:
+    """The model and state arrays the contact phases read and write, and the system's contact-force buffers.
+
+    ``u``, ``v_half`` and ``a`` hold the predictor's u*, v*, a* until the corrector; ``force_n``, ``force_t`` are the
+    normal and friction forces accumulated over the passes, ``dforce`` one pass's change (the Jacobi update);
+    ``nodes`` are the nodes any constraint touches.
+    """
+
+    x0: wp.array(dtype=wp.vec3)
+    mass: wp.array(dtype=wp.float32)
+    bc_mask: wp.array(dtype=wp.int32)
+    clock: wp.array(dtype=wp.float64)
+    u: wp.array(dtype=wp.vec3)
+    v_half: wp.array(dtype=wp.vec3)
+    a: wp.array(dtype=wp.vec3)
+    f_ext_n: wp.array(dtype=wp.vec3)
+    f_damp_n: wp.array(dtype=wp.vec3)
+    w_ext: wp.array(dtype=wp.float64)
+    w_damp: wp.array(dtype=wp.float64)
+    w_contact: wp.array(dtype=wp.float64)
+    w_friction: wp.array(dtype=wp.float64)
+    energy: wp.array(dtype=wp.float64)
+    nodes: wp.array(dtype=wp.int32)
+    force_n: wp.array(dtype=wp.vec3)
+    force_t: wp.array(dtype=wp.vec3)
+    dforce: wp.array(dtype=wp.vec3)
+    stats: wp.array(dtype=wp.float32)
+    istats: wp.array(dtype=wp.int32)
+
+
+@wp.func
+def predict_face_slave(d: ContactDirection, s: int, g: ContactNodes):
+    """DESIGN §1.8 step 2: pair slave s with its closest candidate face in the predicted configuration.
 
     Writes the projection (master nodes, N_k, normal), the predicted penetration δ (minus the part of an initial
     overclosure still to be removed), and w = 1/m_s + Σ N_k²/m_k.
     """
-    s = wp.tid()
-    node = slave_nodes[s]
-    origin = x0[node]
-    p = u_pred[node]  # slave position relative to its own reference position
-    wp.atomic_max(stats, STAT_STALE, wp.length(u_pred[node] - u_at_build[s]))
-    count = candidate_count[s]
+    node = d.slaves[s]
+    origin = g.x0[node]
+    p = g.u[node]  # slave position relative to its own reference position
+    wp.atomic_max(g.stats, STAT_STALE, wp.length(g.u[node] - d.u_at_build[s]))
+    count = d.candidate_count[s]
     best = float(1.0e30)
     best_f = int(-1)
     best_face = wp.vec4i(-1, -1, -1, -1)
     best_w = wp.vec4(0.0)
     best_n = wp.vec3(0.0)
     # the last step's partner first: it is almost always the answer, and then the bound below skips the rest
-    first = wp.min(wp.max(c_slot[s], 0), wp.max(count - 1, 0))
+    first = wp.min(wp.max(d.c_slot[s], 0), wp.max(count - 1, 0))
     for jj in range(count):
         j = jj
         if jj == 0:
             j = first
         elif jj <= first:
             j = jj - 1
-        f = candidates[s, j]
-        face = faces[f]
-        xa = (x0[face[0]] - origin) + u_pred[face[0]]
-        xb = (x0[face[1]] - origin) + u_pred[face[1]]
-        xc = (x0[face[2]] - origin) + u_pred[face[2]]
-        xd = xc
-        centre = (xa + xb + xc) / 3.0
-        if face_is_quad[f] != 0:
-            xd = (x0[face[3]] - origin) + u_pred[face[3]]
-            centre = 0.25 * (xa + xb + xc + xd)
+        f = d.candidates[s, j]
         # |x_face − p| ≥ |centre − p| − reach: a face that cannot be closer is not projected (the reach, centre to
         # farthest node in the reference shape, grows by at most the strain: 5 % margin for small strains)
-        if wp.length(centre - p) - face_reach[f] > best:
+        if wp.length(d.face_centre[f] - (origin + p)) - d.face_reach[f] > best:
             continue
-        w, n = project_on_face(p, xa, xb, xc, xd, face_is_quad[f])
+        face = d.faces[f]
+        quad = d.face_is_quad[f]
+        xa = (g.x0[face[0]] - origin) + g.u[face[0]]
+        xb = (g.x0[face[1]] - origin) + g.u[face[1]]
+        xc = (g.x0[face[2]] - origin) + g.u[face[2]]
+        xd = xc
+        if quad != 0:
+            xd = (g.x0[face[3]] - origin) + g.u[face[3]]
+        w, n = project_on_face(p, xa, xb, xc, xd, quad)
         x_m = w[0] * xa + w[1] * xb + w[2] * xc + w[3] * xd
-        d = wp.length(x_m - p)
-        if d < best or (d == best and f < best_f):  # ties go to the lower face index, as in brute force
-            best = d
+        dist = wp.length(x_m - p)
+        if dist < best or (dist == best and f < best_f):  # ties go to the lower face index, as in brute force
+            best = dist
             best_f = f
-            c_slot[s] = j
+            d.c_slot[s] = j
             best_face = face
-            if face_is_quad[f] == 0:
+            if quad == 0:
                 best_face = wp.vec4i(face[0], face[1], face[2], -1)
             best_w = w
             best_n = n
-    c_lambda[s] = 0.0
-    c_friction[s] = wp.vec3(0.0)
-    c_face[s] = best_face
+    d.c_lambda[s] = 0.0
+    d.c_friction[s] = wp.vec3(0.0)
+    d.c_face[s] = best_face
     if best_face[0] < 0:
-        c_gap[s] = -1.0e30
-        c_w[s] = 0.0
+        d.c_gap[s] = -1.0e30
+        d.c_w[s] = 0.0
         return
-    wp.atomic_add(istats, ISTAT_PAIRED, 1)
-    x_m = face_point(best_face, best_w, x0, u_pred, origin)
+    wp.atomic_add(g.istats, ISTAT_PAIRED, 1)
+    x_m = face_point(best_face, best_w, g.x0, g.u, origin)
     delta = wp.dot(x_m - p, best_n)  # E5: > 0 is penetration
     x_ref = wp.vec3(0.0)
     for k in range(4):
         if best_face[k] >= 0:
-            x_ref += best_w[k] * (x0[best_face[k]] - origin)
-    allowed = overclosure_allowance(s, wp.dot(x_ref, best_n), tolerance_length, overclosure_steps, clock,
-                                    overclosure)
+            x_ref += best_w[k] * (g.x0[best_face[k]] - origin)
+    allowed = overclosure_allowance(s, wp.dot(x_ref, best_n), d.tolerance_length, d.overclosure_steps, g.clock,
+                                    d.overclosure)
     delta = delta - allowed
-    w_eff = constraint_inverse_mass(node, best_face, best_w, best_n, mass, bc_mask)
-    c_weight[s] = best_w
-    c_normal[s] = best_n
-    c_gap[s] = allowed  # the allowance is kept here; the iterations measure the gap afresh
-    c_w[s] = w_eff
+    d.c_weight[s] = best_w
+    d.c_normal[s] = best_n
+    d.c_gap[s] = allowed  # the allowance is kept here; the passes measure the gap afresh
+    d.c_w[s] = constraint_inverse_mass(node, best_face, best_w, best_n, g.mass, g.bc_mask)
     if delta > 0.0:
-        wp.atomic_add(istats, ISTAT_ACTIVE, 1)
-        wp.atomic_max(stats, STAT_MAX_PENETRATION, delta)
+        wp.atomic_add(g.istats, ISTAT_ACTIVE, 1)
+        wp.atomic_max(g.stats, STAT_MAX_PENETRATION, delta)
 
 
 @wp.func
-def corrected_displacement(node: int, u_pred: wp.array(dtype=wp.vec3), force: wp.array(dtype=wp.vec3),
-                           mass: wp.array(dtype=wp.float32), bc_mask: wp.array(dtype=wp.int32),
-                           tau: wp.float32) -> wp.vec3:
-    """u_{n+1} = u*_{n+1} + τ f_c / m (E10 with E3–E4)."""
-    return u_pred[node] + tau * wp.cw_mul(inverse_mass(node, mass, bc_mask), force[node])
-
-
-@wp.kernel
-def correct_crack_contact_normal(
-    # Model:
-    slave_nodes: wp.array(dtype=wp.int32),
-    x0: wp.array(dtype=wp.vec3),
-    mass: wp.array(dtype=wp.float32),
-    bc_mask: wp.array(dtype=wp.int32),
-    tolerance_length: wp.array(dtype=wp.float32),
-    partition: wp.float32,
-    c_partner: wp.array(dtype=wp.int32),
-    mirror_lambda: wp.array(dtype=wp.float32),
-    clock: wp.array(dtype=wp.float64),
-    # Data in:
-    u_pred: wp.array(dtype=wp.vec3),
-    force_n: wp.array(dtype=wp.vec3),
-    c_face: wp.array(dtype=wp.vec4i),
-    c_weight: wp.array(dtype=wp.vec4),
-    c_normal: wp.array(dtype=wp.vec3),
-    c_gap: wp.array(dtype=wp.float32),
-    c_w: wp.array(dtype=wp.float32),
-    # Data in/out:
-    c_lambda: wp.array(dtype=wp.float32),
-    # Out:
-    dforce: wp.array(dtype=wp.vec3),
-    stats: wp.array(dtype=wp.float32),
-):
-    """DESIGN §1.8 step 3, one projected-Jacobi pass: λ ← max(0, λ + p δ/(τ w)) (p the partition) from the current
-    corrected configuration; the change is applied to the slave (+n) and the master nodes (−N_k n)."""
-    s = wp.tid()
-    face = c_face[s]
-    if face[0] == -1 or c_w[s] == 0.0:  # no partner (−2 is a rigid plane: no master nodes)
-        return
-    tau = step_factors(clock)[1]
-    node = slave_nodes[s]
-    origin = x0[node]
-    w = c_weight[s]
-    n = c_normal[s]
-    x_s = corrected_displacement(node, u_pred, force_n, mass, bc_mask, tau)
-    x_m = wp.vec3(0.0)
+def update_face_centre(d: ContactDirection, f: int, g: ContactNodes):
+    """Centroid of master face f in the predicted configuration (for the projection bound of predict_face_slave)."""
+    face = d.faces[f]
+    c = wp.vec3(0.0)
+    count = int(0)
     for k in range(4):
         if face[k] >= 0:
-            x_m += w[k] * ((x0[face[k]] - origin) + corrected_displacement(face[k], u_pred, force_n, mass, bc_mask,
-                                                                           tau))
-    delta = wp.dot(x_m - x_s, n) - c_gap[s]
-    lam_old = c_lambda[s]
-    # residual: penetration, or opening while still pushing (adhesion), relative to the local tolerance length
-    residual = wp.max(delta, 0.0)
-    if lam_old > 0.0:
-        residual = wp.abs(delta)
-    wp.atomic_max(stats, STAT_MAX_GAP, residual / tolerance_length[s])
-    wp.atomic_max(stats, STAT_RESIDUAL, wp.max(delta, 0.0))
-    share = constraint_partition(s, partition, c_partner, mirror_lambda)
-    lam = wp.max(lam_old + share * delta / (tau * c_w[s]), 0.0)
-    dlam = lam - lam_old
-    if dlam == 0.0:
-        return
-    c_lambda[s] = lam
-    f = dlam * n
-    wp.atomic_add(dforce, node, f)
-    for k in range(4):
-        if face[k] >= 0:
-            wp.atomic_add(dforce, face[k], -w[k] * f)
+            c += g.x0[face[k]] + g.u[face[k]]
+            count += 1
+    d.face_centre[f] = c / wp.float32(count)
 
 
-@wp.kernel
-def correct_crack_contact_friction(
-    # Model:
-    slave_nodes: wp.array(dtype=wp.int32),
-    mass: wp.array(dtype=wp.float32),
-    bc_mask: wp.array(dtype=wp.int32),
-    mu: wp.float32,
-    partition: wp.float32,
-    c_partner: wp.array(dtype=wp.int32),
-    mirror_lambda: wp.array(dtype=wp.float32),
-    clock: wp.array(dtype=wp.float64),
-    # Data in:
-    v_pred: wp.array(dtype=wp.vec3),
-    force_n: wp.array(dtype=wp.vec3),
-    force_t: wp.array(dtype=wp.vec3),
-    c_face: wp.array(dtype=wp.vec4i),
-    c_weight: wp.array(dtype=wp.vec4),
-    c_normal: wp.array(dtype=wp.vec3),
-    c_w: wp.array(dtype=wp.float32),
-    c_lambda: wp.array(dtype=wp.float32),
-    # Data in/out:
-    c_friction: wp.array(dtype=wp.vec3),
-    # Out:
-    dforce: wp.array(dtype=wp.vec3),
-):
-    """DESIGN §1.8 step 4 (E7, E9): the sticking force f_T = −m_eff v_T / h that stops the relative tangential
-    velocity, capped at μ λ (slip along −v_T); no friction without a compressive normal force."""
-    s = wp.tid()
-    face = c_face[s]
-    if face[0] == -1 or c_w[s] == 0.0:
-        return
-    h = step_factors(clock)[0]
-    node = slave_nodes[s]
-    w = c_weight[s]
-    n = c_normal[s]
-    v_s = v_pred[node] + h * wp.cw_mul(inverse_mass(node, mass, bc_mask), force_n[node] + force_t[node])
-    v_m = wp.vec3(0.0)
-    for k in range(4):
-        if face[k] >= 0:
-            m = face[k]
-            v_m += w[k] * (v_pred[m] + h * wp.cw_mul(inverse_mass(m, mass, bc_mask), force_n[m] + force_t[m]))
-    v_rel = v_s - v_m
-    v_t = v_rel - wp.dot(v_rel, n) * n
-    speed = wp.length(v_t)
-    f_old = c_friction[s]
-    f_new = f_old
-    if speed > 0.0:
-        e = v_t / speed
-        w_t = constraint_inverse_mass(node, face, w, e, mass, bc_mask)
-        if w_t > 0.0:
-            share = constraint_partition(s, partition, c_partner, mirror_lambda)
-            f_new = f_old - (share * speed / (h * w_t)) * e
-    cap = mu * c_lambda[s]
-    mag = wp.length(f_new)
-    if mag > cap:
-        if mag > 0.0:
-            f_new = f_new * (cap / mag)
-    df = f_new - f_old
-    c_friction[s] = f_new
-    wp.atomic_add(dforce, node, df)
-    for k in range(4):
-        if face[k] >= 0:
-            wp.atomic_add(dforce, face[k], -w[k] * df)
-
-
-@wp.kernel
-def accumulate_contact_force(
-    contact_nodes: wp.array(dtype=wp.int32),
-    dforce: wp.array(dtype=wp.vec3),
-    force: wp.array(dtype=wp.vec3),
-):
-    """force += dforce (the Jacobi update), dforce = 0."""
-    i = contact_nodes[wp.tid()]
-    force[i] = force[i] + dforce[i]
-    dforce[i] = wp.vec3(0.0)
-
-
-@wp.kernel
-def apply_contact_correction(
-    # Model:
-    contact_nodes: wp.array(dtype=wp.int32),
-    mass: wp.array(dtype=wp.float32),
-    bc_mask: wp.array(dtype=wp.int32),
-    clock: wp.array(dtype=wp.float64),
-    energy_on: int,
-    # Data in:
-    f_ext_n: wp.array(dtype=wp.vec3),
-    f_damp_n: wp.array(dtype=wp.vec3),
-    # Data in/out:
-    force_n: wp.array(dtype=wp.vec3),
-    force_t: wp.array(dtype=wp.vec3),
-    a: wp.array(dtype=wp.vec3),
-    v_half: wp.array(dtype=wp.vec3),
-    u: wp.array(dtype=wp.vec3),
-    w_ext: wp.array(dtype=wp.float64),
-    w_damp: wp.array(dtype=wp.float64),
-    w_contact: wp.array(dtype=wp.float64),
-    w_friction: wp.array(dtype=wp.float64),
-    energy_out: wp.array(dtype=wp.float64),
-):
-    """DESIGN §1.8 step 5 (E10): a_n = a*_n + f_c/m, then v_{n+½}, u_{n+1} from E3–E4; contact and friction work
-    over ½(u_{n+1} − u_{n−1}) like every other force, and the predictor's energy terms brought up to date."""
-    i = contact_nodes[wp.tid()]
-    fn = force_n[i]
-    ft = force_t[i]
-    force_n[i] = wp.vec3(0.0)
-    force_t[i] = wp.vec3(0.0)
-    inv_m = inverse_mass(i, mass, bc_mask)
-    hs = step_factors(clock)
-    h = hs[0]
-    dt_next = wp.float32(clock[CLOCK_DT_NEXT])
-    dt_prev = wp.float32(clock[CLOCK_DT_PREV])
-    if dt_prev == wp.float32(0.0):
-        dt_prev = dt_next
-    da = wp.cw_mul(inv_m, fn + ft)
-    v_pred = v_half[i]
-    v_old = v_pred - h * a[i]
-    dv = h * da
-    v_new = v_pred + dv
-    a[i] = a[i] + da
-    v_half[i] = v_new
-    u[i] = u[i] + dt_next * dv
-    du_before = wp.float32(0.5) * dt_prev * v_old
-    du = du_before + wp.float32(0.5) * dt_next * v_new
-    half_ddu = wp.float32(0.5) * dt_next * dv
-    if energy_on != 0:
-        m = mass[i]
-        wp.atomic_add(energy_out, E_KINETIC, wp.float64(wp.float32(0.5) * m * wp.dot(v_old, dv)))
-        wp.atomic_add(energy_out, W_CONTACT, -(w_contact[i] + wp.float64(wp.dot(fn, du_before))))
-        wp.atomic_add(energy_out, W_FRICTION, -(w_friction[i] + wp.float64(wp.dot(ft, du_before))))
-    w_ext[i] = w_ext[i] + wp.float64(wp.dot(f_ext_n[i], half_ddu))
-    w_damp[i] = w_damp[i] + wp.float64(wp.dot(f_damp_n[i], half_ddu))
-    w_contact[i] = w_contact[i] + wp.float64(wp.dot(fn, du))
-    w_friction[i] = w_friction[i] + wp.float64(wp.dot(ft, du))
-
-
-@wp.kernel
-def predict_plane_contact(
-    # Model:
-    slave_nodes: wp.array(dtype=wp.int32),
-    x0: wp.array(dtype=wp.vec3),
-    mass: wp.array(dtype=wp.float32),
-    bc_mask: wp.array(dtype=wp.int32),
-    plane_point: wp.vec3,
-    plane_normal: wp.vec3,
-    tolerance_length: wp.array(dtype=wp.float32),
-    overclosure_steps: wp.float32,
-    clock: wp.array(dtype=wp.float64),
-    # Data in:
-    u_pred: wp.array(dtype=wp.vec3),
-    # Data in/out:
-    overclosure: wp.array(dtype=wp.float32),
-    # Out:
-    c_face: wp.array(dtype=wp.vec4i),
-    c_weight: wp.array(dtype=wp.vec4),
-    c_normal: wp.array(dtype=wp.vec3),
-    c_gap: wp.array(dtype=wp.float32),
-    c_w: wp.array(dtype=wp.float32),
-    c_lambda: wp.array(dtype=wp.float32),
-    c_friction: wp.array(dtype=wp.vec3),
-    stats: wp.array(dtype=wp.float32),
-    istats: wp.array(dtype=wp.int32),
-):
+@wp.func
+def predict_plane_slave(d: ContactDirection, s: int, g: ContactNodes):
     """A rigid analytical plane as master: δ = (x_0 − x_s)·n, n its outward normal; w = 1/m_s (E8).
 
     The master 'face' has no nodes; the constraint stores the plane offset so that the shared normal pass works:
     c_gap = allowance − (x_0 − X_s)·n, i.e. δ = −(u_s·n) − c_gap.
     """
-    s = wp.tid()
-    node = slave_nodes[s]
-    c_lambda[s] = 0.0
-    c_friction[s] = wp.vec3(0.0)
-    c_face[s] = wp.vec4i(-2, -1, -1, -1)
-    c_weight[s] = wp.vec4(0.0)
-    c_normal[s] = plane_normal
-    offset = wp.dot(plane_point - x0[node], plane_normal)
-    delta = offset - wp.dot(u_pred[node], plane_normal)
-    allowed = overclosure_allowance(s, offset, tolerance_length, overclosure_steps, clock, overclosure)
+    node = d.slaves[s]
+    n = d.plane_normal
+    d.c_lambda[s] = 0.0
+    d.c_friction[s] = wp.vec3(0.0)
+    d.c_face[s] = wp.vec4i(-2, -1, -1, -1)
+    d.c_weight[s] = wp.vec4(0.0)
+    d.c_normal[s] = n
+    offset = wp.dot(d.plane_point - g.x0[node], n)
+    delta = offset - wp.dot(g.u[node], n)
+    allowed = overclosure_allowance(s, offset, d.tolerance_length, d.overclosure_steps, g.clock, d.overclosure)
     delta = delta - allowed
-    c_gap[s] = allowed - offset
-    c_w[s] = directional_inverse_mass(node, plane_normal, mass, bc_mask)
-    wp.atomic_add(istats, ISTAT_PAIRED, 1)
+    d.c_gap[s] = allowed - offset
+    d.c_w[s] = directional_inverse_mass(node, n, g.mass, g.bc_mask)
+    wp.atomic_add(g.istats, ISTAT_PAIRED, 1)
     if delta > 0.0:
-        wp.atomic_add(istats, ISTAT_ACTIVE, 1)
-        wp.atomic_max(stats, STAT_MAX_PENETRATION, delta)
+        wp.atomic_add(g.istats, ISTAT_ACTIVE, 1)
+        wp.atomic_max(g.stats, STAT_MAX_PENETRATION, delta)
+
+
+@wp.func
+def predict_slave(d: ContactDirection, s: int, g: ContactNodes):
+    if d.kind == DIRECTION_PLANE:
+        predict_plane_slave(d, s, g)
+    else:
+        predict_face_slave(d, s, g)
+
+
+@wp.func
+def find_mirror_slave(d: ContactDirection, m: ContactDirection, s: int):
+    """Balanced weighting (DESIGN §1.8 step 3): the mirror of a constraint is the other face's constraint on its
+    closest master node, if that one is paired back onto a face holding this slave (−1: none)."""
+    d.c_partner[s] = -1
+    face = d.c_face[s]
+    if face[0] < 0:
+        return
+    w = d.c_weight[s]
+    k_max = int(0)
+    for k in range(1, 4):
+        if face[k] >= 0 and w[k] > w[k_max]:
+            k_max = k
+    partner = m.slave_index[face[k_max]]
+    if partner < 0:
+        return
+    if face_has_node(m.c_face[partner], d.slaves[s]):
+        d.c_partner[s] = partner
+
+
+@wp.func
+def constraint_partition(d: ContactDirection, m: ContactDirection, s: int) -> wp.float32:
+    """The share of the correction this constraint applies: the direction's partition (½ balanced) while its mirror
+    also pushes, all of it otherwise — the average of the two faces' corrections then closes the gap either way."""
+    partner = d.c_partner[s]
+    if partner >= 0:
+        if m.c_lambda[partner] > 0.0:
+            return d.partition
+    return wp.float32(1.0)
+
+
+@wp.func
+def corrected_displacement(node: int, g: ContactNodes, tau: wp.float32) -> wp.vec3:
+    """u_{n+1} = u*_{n+1} + τ f_c / m (E10 with E3–E4)."""
+    return g.u[node] + tau * wp.cw_mul(inverse_mass(node, g.mass, g.bc_mask), g.force_n[node])
+
+
+@wp.func
+def normal_pass_slave(d: ContactDirection, m: ContactDirection, s: int, g: ContactNodes):
+    """DESIGN §1.8 step 3, one projected-Jacobi pass on constraint s: λ ← max(0, λ + p δ/(τ w)) (p the partition)
+    from the current corrected configuration; the change goes to the slave (+n) and the master nodes (−N_k n)."""
+    face = d.c_face[s]
+    if face[0] == -1 or d.c_w[s] == 0.0:  # no partner (−2 is a rigid plane: no master nodes)
+        return
+    tau = step_factors(g.clock)[1]
+    node = d.slaves[s]
+    origin = g.x0[node]
+    w = d.c_weight[s]
+    n = d.c_normal[s]
+    x_s = corrected_displacement(node, g, tau)
+    x_m = wp.vec3(0.0)
+    for k in range(4):
+        if face[k] >= 0:
+            x_m += w[k] * ((g.x0[face[k]] - origin) + corrected_displacement(face[k], g, tau))
+    delta = wp.dot(x_m - x_s, n) - d.c_gap[s]
+    lam_old = d.c_lambda[s]
+    # residual: penetration, or opening while still pushing (adhesion), relative to the local tolerance length
+    residual = wp.max(delta, 0.0)
+    if lam_old > 0.0:
+        residual = wp.abs(delta)
+    wp.atomic_max(g.stats, STAT_MAX_GAP, residual / d.tolerance_length[s])
+    wp.atomic_max(g.stats, STAT_RESIDUAL, wp.max(delta, 0.0))
+    share = constraint_partition(d, m, s)
+    lam = wp.max(lam_old + share * delta / (tau * d.c_w[s]), 0.0)
+    dlam = lam - lam_old
+    if dlam == 0.0:
+        return
+    d.c_lambda[s] = lam
+    f = dlam * n
+    wp.atomic_add(g.dforce, node, f)
+    for k in range(4):
+        if face[k] >= 0:
+            wp.atomic_add(g.dforce, face[k], -w[k] * f)
+
+
+@wp.func
+def friction_pass_slave(d: ContactDirection, m: ContactDirection, s: int, g: ContactNodes):
+    """DESIGN §1.8 step 4 (E7, E9): the sticking force f_T = −m_eff v_T / h that stops the relative tangential
+    velocity, capped at μ λ (slip along −v_T); no friction without a compressive normal force."""
+    face = d.c_face[s]
+    if face[0] == -1 or d.c_w[s] == 0.0:
+        return
+    h = step_factors(g.clock)[0]
+    node = d.slaves[s]
+    w = d.c_weight[s]
+    n = d.c_normal[s]
+    v_s = g.v_half[node] + h * wp.cw_mul(inverse_mass(node, g.mass, g.bc_mask), g.force_n[node] + g.force_t[node])
+    v_m = wp.vec3(0.0)
+    for k in range(4):
+        if face[k] >= 0:
+            j = face[k]
+            v_m += w[k] * (g.v_half[j] + h * wp.cw_mul(inverse_mass(j, g.mass, g.bc_mask), g.force_n[j] + g.force_t[j]))
+    v_rel = v_s - v_m
+    v_t = v_rel - wp.dot(v_rel, n) * n
+    speed = wp.length(v_t)
+    f_old = d.c_friction[s]
+    f_new = f_old
+    if speed > 0.0:
+        e = v_t / speed
+        w_t = constraint_inverse_mass(node, face, w, e, g.mass, g.bc_mask)
+        if w_t > 0.0:
+            share = constraint_partition(d, m, s)
+            f_new = f_old - (share * speed / (h * w_t)) * e
+    cap = d.mu * d.c_lambda[s]
+    mag = wp.length(f_new)
+    if mag > cap:
+        if mag > 0.0:
+            f_new = f_new * (cap / mag)
+    df = f_new - f_old
+    d.c_friction[s] = f_new
+    wp.atomic_add(g.dforce, node, df)
+    for k in range(4):
+        if face[k] >= 0:
+            wp.atomic_add(g.dforce, face[k], -w[k] * df)
+
+
+@wp.func
+def accumulate_node(i: int, dforce: wp.array(dtype=wp.vec3), force: wp.array(dtype=wp.vec3)):
+    """force += dforce (the Jacobi update), dforce = 0."""
+    force[i] = force[i] + dforce[i]
+    dforce[i] = wp.vec3(0.0)
+
+
+@wp.func
+def apply_node(i: int, g: ContactNodes, energy_on: int):
+    """DESIGN §1.8 step 5 (E10): a_n = a*_n + f_c/m, then v_{n+½}, u_{n+1} from E3–E4; contact and friction work
+    over ½(u_{n+1} − u_{n−1}) like every other force, and the predictor's energy terms brought up to date."""
+    fn = g.force_n[i]
+    ft = g.force_t[i]
+    g.force_n[i] = wp.vec3(0.0)
+    g.force_t[i] = wp.vec3(0.0)
+    inv_m = inverse_mass(i, g.mass, g.bc_mask)
+    h = step_factors(g.clock)[0]
+    dt_next = wp.float32(g.clock[CLOCK_DT_NEXT])
+    dt_prev = wp.float32(g.clock[CLOCK_DT_PREV])
+    if dt_prev == wp.float32(0.0):
+        dt_prev = dt_next
+    da = wp.cw_mul(inv_m, fn + ft)
+    v_pred = g.v_half[i]
+    v_old = v_pred - h * g.a[i]
+    dv = h * da
+    v_new = v_pred + dv
+    g.a[i] = g.a[i] + da
+    g.v_half[i] = v_new
+    g.u[i] = g.u[i] + dt_next * dv
+    du_before = wp.float32(0.5) * dt_prev * v_old
+    du = du_before + wp.float32(0.5) * dt_next * v_new
+    half_ddu = wp.float32(0.5) * dt_next * dv
+    if energy_on != 0:
+        m = g.mass[i]
+        wp.atomic_add(g.energy, E_KINETIC, wp.float64(wp.float32(0.5) * m * wp.dot(v_old, dv)))
+        wp.atomic_add(g.energy, W_CONTACT, -(g.w_contact[i] + wp.float64(wp.dot(fn, du_before))))
+        wp.atomic_add(g.energy, W_FRICTION, -(g.w_friction[i] + wp.float64(wp.dot(ft, du_before))))
+    g.w_ext[i] = g.w_ext[i] + wp.float64(wp.dot(g.f_ext_n[i], half_ddu))
+    g.w_damp[i] = g.w_damp[i] + wp.float64(wp.dot(g.f_damp_n[i], half_ddu))
+    g.w_contact[i] = g.w_contact[i] + wp.float64(wp.dot(fn, du))
+    g.w_friction[i] = g.w_friction[i] + wp.float64(wp.dot(ft, du))
+
+
+@wp.func
+def reset_stats(g: ContactNodes, i: int):
+    if i < STAT_SLOTS:
+        g.stats[i] = 0.0
+    if i < ISTAT_SLOTS:
+        g.istats[i] = 0
+
+
+# --- one launch per phase (the device path: each pass is a parallel launch over the constraints) -------------------
+@wp.kernel
+def reset_contact_stats(g: ContactNodes):
+    """Zero the statistics of one phase (one launch instead of two memsets); dim = max(STAT_SLOTS, ISTAT_SLOTS)."""
+    reset_stats(g, wp.tid())
+
+
+@wp.kernel
+def reset_contact_residual(g: ContactNodes):
+    """Zero the residual slots before a normal-correction pass."""
+    g.stats[STAT_MAX_GAP] = 0.0
+    g.stats[STAT_RESIDUAL] = 0.0
+
+
+@wp.kernel
+def eval_contact_face_centres(d: ContactDirection, g: ContactNodes):
+    update_face_centre(d, wp.tid(), g)
+
+
+@wp.kernel
+def predict_contact(d: ContactDirection, g: ContactNodes):
+    predict_slave(d, wp.tid(), g)
+
+
+@wp.kernel
+def find_mirror_constraints(d: ContactDirection, m: ContactDirection):
+    find_mirror_slave(d, m, wp.tid())
+
+
+@wp.kernel
+def correct_contact_normal(d: ContactDirection, m: ContactDirection, g: ContactNodes):
+    normal_pass_slave(d, m, wp.tid(), g)
+
+
+@wp.kernel
+def correct_contact_friction(d: ContactDirection, m: ContactDirection, g: ContactNodes):
+    friction_pass_slave(d, m, wp.tid(), g)
+
+
+@wp.kernel
+def accumulate_contact_force(g: ContactNodes, tangential: int):
+    """Jacobi update of the normal (``tangential`` = 0) or friction force on every contact node."""
+    i = g.nodes[wp.tid()]
+    if tangential != 0:
+        accumulate_node(i, g.dforce, g.force_t)
+    else:
+        accumulate_node(i, g.dforce, g.force_n)
+
+
+@wp.kernel
+def apply_contact_correction(g: ContactNodes, energy_on: int):
+    apply_node(g.nodes[wp.tid()], g, energy_on)
+
+
+# --- the whole increment in one launch (the CPU path: Warp runs a CPU kernel as one serial loop anyway) ------------
+@wp.func
+def mirror_of(dirs: wp.array(dtype=ContactDirection), k: int) -> ContactDirection:
+    m = dirs[k].mirror
+    if m < 0:
+        m = k
+    return dirs[m]
+
+
+@wp.kernel
+def contact_increment(
+    dirs: wp.array(dtype=ContactDirection),
+    g: ContactNodes,
+    half_skin: wp.float32,
+    tolerance: wp.float32,
+    max_iterations: int,
+    friction_passes: int,
+    energy_on: int,
+):
+    """DESIGN §1.8 steps 2–5 in one launch (dim = 1): the same per-constraint functions, passes and convergence
+    test as the launch-per-phase path, in the same order. Stops after the projection with ISTAT_REBUILD set when a
+    crack node has moved more than half the search skin since the candidate build (the caller rebuilds the hash
+    grid and launches again). Leaves the passes used in ISTAT_ITERATIONS and 1 in ISTAT_NONCONVERGED at the cap."""
+    for i in range(wp.max(STAT_SLOTS, ISTAT_SLOTS)):
+        reset_stats(g, i)
+    n_dirs = dirs.shape[0]
+    for k in range(n_dirs):
+        d = dirs[k]
+        if d.kind == DIRECTION_FACES:
+            for f in range(d.faces.shape[0]):
+                update_face_centre(d, f, g)
+        for s in range(d.count):
+            predict_slave(d, s, g)
+    if g.stats[STAT_STALE] > half_skin:
+        g.istats[ISTAT_REBUILD] = 1
+        return
+    for k in range(n_dirs):
+        d = dirs[k]
+        if d.mirror >= 0:
+            m = dirs[d.mirror]
+            for s in range(d.count):
+                find_mirror_slave(d, m, s)
+    n_nodes = g.nodes.shape[0]
+    if g.istats[ISTAT_ACTIVE] == 0:
+        if energy_on != 0:  # the work done by contact so far still belongs in the balance
+            for j in range(n_nodes):
+                apply_node(g.nodes[j], g, energy_on)
+        return
+    iterations = int(0)
+    converged = int(0)
+    for it in range(max_iterations + 1):
+        g.stats[STAT_MAX_GAP] = 0.0
+        g.stats[STAT_RESIDUAL] = 0.0
+        for k in range(n_dirs):
+            d = dirs[k]
+            m = mirror_of(dirs, k)
+            for s in range(d.count):
+                normal_pass_slave(d, m, s, g)
+        for j in range(n_nodes):
+            accumulate_node(g.nodes[j], g.dforce, g.force_n)
+        if it > 0 and g.stats[STAT_MAX_GAP] <= tolerance:
+            converged = 1
+            break
+        iterations = it + 1
+    g.istats[ISTAT_ITERATIONS] = iterations
+    g.istats[ISTAT_NONCONVERGED] = 1 - converged
+    for p in range(friction_passes):
+        for k in range(n_dirs):
+            d = dirs[k]
+            if d.mu > 0.0:
+                m = mirror_of(dirs, k)
+                for s in range(d.count):
+                    friction_pass_slave(d, m, s, g)
+        for j in range(n_nodes):
+            accumulate_node(g.nodes[j], g.dforce, g.force_t)
+    for j in range(n_nodes):
+        apply_node(g.nodes[j], g, energy_on)
 
 
 @wp.kernel
@@ -748,63 +899,3 @@ def gather_crack_opening(
     out[k, 0] = c_gap[s] - wp.dot(x_m - u[node], n)
     rel = u[node] - u_m
     out[k, 1] = wp.length(rel - wp.dot(rel, n) * n)
-
-
-@wp.kernel
-def reset_contact_stats(stats: wp.array(dtype=wp.float32), istats: wp.array(dtype=wp.int32)):
-    """Zero the statistics of one phase (one launch instead of two memsets)."""
-    i = wp.tid()
-    if i < STAT_SLOTS:
-        stats[i] = 0.0
-    if i < ISTAT_SLOTS:
-        istats[i] = 0
-
-
-@wp.kernel
-def reset_contact_residual(stats: wp.array(dtype=wp.float32)):
-    """Zero the residual slots before a normal-correction pass."""
-    stats[STAT_MAX_GAP] = 0.0
-    stats[STAT_RESIDUAL] = 0.0
-
-
-@wp.kernel
-def find_mirror_constraints(
-    # Model:
-    slave_nodes: wp.array(dtype=wp.int32),
-    other_slave_index: wp.array(dtype=wp.int32),
-    # Data in:
-    c_face: wp.array(dtype=wp.vec4i),
-    c_weight: wp.array(dtype=wp.vec4),
-    other_face: wp.array(dtype=wp.vec4i),
-    # Out:
-    c_partner: wp.array(dtype=wp.int32),
-):
-    """Balanced weighting (DESIGN §1.8 step 3): the mirror of a constraint is the other face's constraint on its
-    closest master node, if that one is paired back onto a face holding this slave (−1: none)."""
-    s = wp.tid()
-    c_partner[s] = -1
-    face = c_face[s]
-    if face[0] < 0:
-        return
-    w = c_weight[s]
-    k_max = int(0)
-    for k in range(1, 4):
-        if face[k] >= 0 and w[k] > w[k_max]:
-            k_max = k
-    partner = other_slave_index[face[k_max]]
-    if partner < 0:
-        return
-    if face_has_node(other_face[partner], slave_nodes[s]):
-        c_partner[s] = partner
-
-
-@wp.func
-def constraint_partition(s: int, base: wp.float32, c_partner: wp.array(dtype=wp.int32),
-                         mirror_lambda: wp.array(dtype=wp.float32)) -> wp.float32:
-    """The share of the correction this constraint applies: ``base`` (½ balanced) while its mirror also pushes,
-    all of it otherwise — the average of the two faces' corrections then closes the gap either way."""
-    partner = c_partner[s]
-    if partner >= 0:
-        if mirror_lambda[partner] > 0.0:
-            return base
-    return wp.float32(1.0)

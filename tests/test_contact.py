@@ -260,3 +260,42 @@ def test_delamination_breathing_energy_and_no_penetration():
     assert result.energy_balance_error < 2e-3
     assert result.contact_stats["nonconverged"] == 0
     assert result.energy["contact_dissipated_J"][-1] >= 0.0
+
+
+def delaminated_cantilever_over_a_stop(mu=0.3):
+    """The breathing-delamination cantilever above, with a rigid stop 20 µm under the tip: balanced crack faces with
+    friction and a rigid plane in one contact system."""
+    layers = [Layer(0.002, 2, "bottom", STEEL), Layer(0.002, 1, "top", STEEL)]
+    mesh = box_mesh(0.1, 0.01, layers, 40, 2)
+    mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=0.002, x=(0.03, 0.07)))
+    b = mesh.to_builder(element="hex8i")
+    b.fix("clamp")
+    b.add_nodal_load("tip", total_force=(0, 0, -200.0), amplitude=wc.HalfSine(2e-5))
+    b.add_crack_contact(crack, mu=mu)
+    tip_bottom = np.flatnonzero((np.abs(mesh.points[:, 0] - 0.1) < 1e-9) & (np.abs(mesh.points[:, 2]) < 1e-9))
+    b.add_node_set("tip_bottom", tip_bottom)
+    b.add_rigid_plane("tip_bottom", point=(0, 0, -2e-5), normal=(0, 0, 1), name="stop")
+    return b.finalize("cpu")
+
+
+def test_fused_increment_equals_launch_per_phase():
+    """The one-launch contact increment (the CPU default) and the launch-per-phase path (the GPU default) run the
+    same functions in the same order: same displacements, energies and contact histories to float32 round-off,
+    same iteration counts."""
+    results = {}
+    for fused in (True, False):
+        sim = wc.Simulation(delaminated_cantilever_over_a_stop(), history_sets=["tip"], energy_interval=1e-5)
+        sim.solver.contact.fused = fused
+        results[fused] = (sim.run(t_end=4e-4), sim.state.u.numpy().copy())
+    (fused, u_fused), (launched, u_launched) = results[True], results[False]
+    assert fused.contact["active"].max() > 0
+    assert np.abs(u_fused - u_launched).max() <= 1e-5 * np.abs(u_launched).max()
+    tip_f, tip_l = fused.history["tip"]["u"], launched.history["tip"]["u"]
+    assert np.abs(tip_f - tip_l).max() <= 1e-5 * np.abs(tip_l).max()
+    np.testing.assert_array_equal(fused.contact["active"], launched.contact["active"])
+    np.testing.assert_array_equal(fused.contact["iterations"], launched.contact["iterations"])
+    fn_f, fn_l = fused.contact["normal_force_N"], launched.contact["normal_force_N"]
+    assert np.abs(fn_f - fn_l).max() <= 1e-4 * np.abs(fn_l).max()
+    for key in ("contact_dissipated_J", "friction_dissipated_J"):
+        assert fused.energy[key][-1] == pytest.approx(launched.energy[key][-1], rel=1e-3, abs=1e-12)
+    assert fused.max_penetration < GAP_TOL * 0.0025 and launched.max_penetration < GAP_TOL * 0.0025

@@ -156,6 +156,7 @@ class _Direction:
             self.face_reach = wp.array(face_reach.astype(np.float32), dtype=wp.float32, device=d)
             self.c_slot = wp.zeros(n, dtype=wp.int32, device=d)
             self.centroids = wp.zeros(f.shape[0], dtype=wp.vec3, device=d)
+            self.face_centre = wp.zeros(f.shape[0], dtype=wp.vec3, device=d)
             self.candidates = wp.full((n, kc.CANDIDATES_MAX), -1, dtype=wp.int32, device=d)
             self.candidate_count = wp.zeros(n, dtype=wp.int32, device=d)
             self.u_at_build = wp.zeros(n, dtype=wp.vec3, device=d)
@@ -165,6 +166,39 @@ class _Direction:
         else:
             self.faces = None
             self.skin = np.inf
+        self.struct = self._struct(model)
+
+    def _struct(self, model) -> kc.ContactDirection:
+        """The device view of this direction (its ``mirror`` index is set by the system)."""
+        d = model.device
+        st = kc.ContactDirection()
+        st.kind = int(kc.DIRECTION_PLANE) if self.plane is not None else int(kc.DIRECTION_FACES)
+        st.count = self.count
+        st.mirror = -1
+        st.partition = self.partition
+        st.mu = float(self.settings.mu)
+        st.overclosure_steps = float(self.settings.overclosure_steps)
+        if self.plane is not None:
+            st.plane_point = wp.vec3(*np.asarray(self.plane[0], dtype=float))
+            st.plane_normal = wp.vec3(*np.asarray(self.plane[1], dtype=float))
+        for name in ("slaves", "slave_index", "tolerance_length", "overclosure", "c_face", "c_weight", "c_normal",
+                     "c_gap", "c_w", "c_lambda", "c_friction", "c_partner"):
+            setattr(st, name, getattr(self, name))
+        if self.faces is not None:
+            for name in ("faces", "face_is_quad", "face_reach", "centroids", "face_centre", "candidates",
+                         "candidate_count", "u_at_build", "c_slot"):
+                setattr(st, name, getattr(self, name))
+        else:  # a plane reads none of them; empty arrays keep the struct valid on every device
+            st.faces = wp.zeros(0, dtype=wp.vec4i, device=d)
+            st.face_is_quad = wp.zeros(0, dtype=wp.int32, device=d)
+            st.face_reach = wp.zeros(0, dtype=wp.float32, device=d)
+            st.centroids = wp.zeros(0, dtype=wp.vec3, device=d)
+            st.face_centre = wp.zeros(0, dtype=wp.vec3, device=d)
+            st.candidates = wp.zeros((0, int(kc.CANDIDATES_MAX)), dtype=wp.int32, device=d)
+            st.candidate_count = wp.zeros(0, dtype=wp.int32, device=d)
+            st.u_at_build = wp.zeros(0, dtype=wp.vec3, device=d)
+            st.c_slot = wp.zeros(0, dtype=wp.int32, device=d)
+        return st
 
     @property
     def master_node_ids(self) -> np.ndarray:
@@ -174,14 +208,24 @@ class _Direction:
 class ContactSystem:
     """All contact pairs of a model, with the launches of one increment (DESIGN §2.3).
 
+    Two ways to run one increment, with the same per-constraint functions in the same order:
+
+    * ``fused`` (default on the CPU): the whole correction — projection, partition, the normal passes with their
+      convergence test, friction, corrector — is one launch. Warp runs a CPU kernel as a serial loop, so nothing is
+      lost by looping inside the kernel, and the ~20 launches and readbacks of an increment are saved (the cost that
+      dominates on crack faces of tens to hundreds of nodes).
+    * launch per phase (default on CUDA): each pass is a parallel launch over the constraints; the host reads the
+      residual after each normal pass.
+
     Attributes:
         directions: Slave→master sets (two per crack with balanced weighting).
+        fused: Whether the increment runs as one launch (see above); may be set before the first step.
         iterations: Normal-correction iterations used in the last increment.
         nonconverged: Increments whose correction stopped at the iteration cap.
         rebuilds: Candidate (hash-grid) rebuilds so far.
     """
 
-    def __init__(self, model, state):
+    def __init__(self, model, state, fused: bool | None = None):
         self.model = model
         self.state = state
         d = model.device
@@ -208,6 +252,9 @@ class ContactSystem:
                 size = np.full(nodes.size, _mesh_size(model))
                 self.directions.append(_Direction(c.name, model, nodes, s, 1.0, plane=(c.point, c.normal),
                                                   slave_size=size))
+        for dr in self.directions:
+            if dr.mirror is not None:
+                dr.struct.mirror = self.directions.index(dr.mirror)
         ids = [dr.slave_ids for dr in self.directions] + [dr.master_node_ids for dr in self.directions]
         self.node_ids = np.unique(np.concatenate(ids)) if ids else np.zeros(0, np.int64)
         self.nodes = wp.array(self.node_ids.astype(np.int32), dtype=wp.int32, device=d)
@@ -221,14 +268,79 @@ class ContactSystem:
         if any(dr.settings.method != self.method for dr in self.directions):
             raise ContactError("all contact pairs of one model must use the same method (kinematic or penalty).")
         self.friction = any(dr.settings.mu > 0 for dr in self.directions)
-        self.iterations = 0
         self.nonconverged = 0
         self.rebuilds = 0
-        self.max_residual = 0.0
-        self.max_residual_relative = 0.0
-        self.last = {}
+        self._iterations = 0
+        self._max_residual = 0.0
+        self._max_residual_relative = 0.0
+        self._last = {}
+        self._unread = False  # the fused path leaves its results in stats/istats until they are asked for
+        self.sum_stats = wp.zeros(kc.STAT_SLOTS, dtype=wp.float32, device=d)
         self._stale = True
+        self.fused = model.device.is_cpu if fused is None else bool(fused)
+        g = kc.ContactNodes()
+        for name in ("x0", "mass", "bc_mask"):
+            setattr(g, name, getattr(model, name))
+        for name in ("clock", "u", "v_half", "a", "f_ext_n", "f_damp_n", "w_ext", "w_damp", "w_contact",
+                     "w_friction", "energy"):
+            setattr(g, name, getattr(state, name))
+        for name in ("nodes", "force_n", "force_t", "dforce", "stats", "istats"):
+            setattr(g, name, getattr(self, name))
+        self.device_nodes = g
+        self.device_directions = wp.array([dr.struct for dr in self.directions], dtype=kc.ContactDirection,
+                                          device=d) if self.directions else None
+        # CPU arrays are host memory: one numpy view each serves every readback
+        self._views = (self.stats.numpy(), self.istats.numpy()) if d.is_cpu else None
         self._record()
+
+    def _read_stats(self):
+        """(stats, istats) as numpy arrays (views on the CPU, copies from a GPU)."""
+        return self._views if self._views is not None else (self.stats.numpy(), self.istats.numpy())
+
+    # --- what the last increment did (read from the device statistics on demand after a fused increment) -------
+    def _settle(self) -> None:
+        if not self._unread:
+            return
+        self._unread = False
+        stats, istats = self._read_stats()
+        active = int(istats[kc.ISTAT_ACTIVE])
+        self._last = {"active": active, "paired": int(istats[kc.ISTAT_PAIRED]),
+                      "penetration_predicted": float(stats[kc.STAT_MAX_PENETRATION])}
+        if active == 0:
+            self._iterations, self._max_residual, self._max_residual_relative = 0, 0.0, 0.0
+            self._last.update(iterations=0, residual_m=0.0)
+            return
+        self._iterations = int(istats[kc.ISTAT_ITERATIONS])
+        self._max_residual = float(stats[kc.STAT_RESIDUAL])
+        self._max_residual_relative = float(stats[kc.STAT_MAX_GAP])
+        self._last.update(iterations=self._iterations, residual_m=self._max_residual,
+                          residual_relative=self._max_residual_relative)
+
+    @property
+    def last(self) -> dict:
+        """The last increment: active and paired constraints, predicted penetration, iterations, residual [m]."""
+        self._settle()
+        return self._last
+
+    @property
+    def iterations(self) -> int:
+        """Normal-correction passes of the last increment (beyond the first)."""
+        self._settle()
+        return self._iterations
+
+    @property
+    def max_residual(self) -> float:
+        """Largest penetration left after the last increment's correction [m]."""
+        if self._unread:  # the run loop asks every step: no dictionary for that
+            stats, istats = self._read_stats()
+            return float(stats[kc.STAT_RESIDUAL]) if istats[kc.ISTAT_ACTIVE] else 0.0
+        return self._max_residual
+
+    @property
+    def max_residual_relative(self) -> float:
+        """That residual relative to the local element size."""
+        self._settle()
+        return self._max_residual_relative
 
     # --- search --------------------------------------------------------------------------------------------
     def rebuild(self, u) -> None:
@@ -244,7 +356,7 @@ class ContactSystem:
             wp.launch(kc.find_contact_candidates, dim=dr.count,
                       inputs=[dr.grid.id, dr.slaves, dr.faces, self.model.x0, dr.radius, u, dr.centroids],
                       outputs=[dr.candidates, dr.candidate_count, dr.u_at_build, self.istats], device=d)
-        overflow = int(self.istats.numpy()[kc.ISTAT_OVERFLOW])
+        overflow = int(self._read_stats()[1][kc.ISTAT_OVERFLOW])
         if overflow:
             raise ContactError(
                 f"contact search: {overflow} slave node(s) found more than {int(kc.CANDIDATES_MAX)} candidate master "
@@ -255,66 +367,44 @@ class ContactSystem:
 
     def _record(self) -> None:
         """Pre-record the launches of one increment (their arguments never change), DESIGN §2.4."""
-        m, s, d = self.model, self.state, self.model.device
+        m, s, d, g = self.model, self.state, self.model.device, self.device_nodes
 
         def cmd(kernel, dim, inputs, outputs=()):
             return wp.launch(kernel, dim=dim, inputs=inputs, outputs=list(outputs), device=d, record_cmd=True)
 
-        self._reset = cmd(kc.reset_contact_stats, 8, [self.stats, self.istats])
-        self._reset_residual = cmd(kc.reset_contact_residual, 1, [self.stats])
-        u = s.u
-        self._predict_cmds, self._normal_cmds, self._friction_cmds, self._penalty_cmds = [], [], [], []
-        self._partition_cmds = []
-        for dr in self.directions:
-            out = [dr.c_face, dr.c_weight, dr.c_normal, dr.c_gap, dr.c_w, dr.c_lambda, dr.c_friction, self.stats,
-                   self.istats]
-            if dr.faces is None:
-                p, nrm = dr.plane
-                self._predict_cmds.append(cmd(
-                    kc.predict_plane_contact, dr.count,
-                    [dr.slaves, m.x0, m.mass, m.bc_mask, wp.vec3(*p), wp.vec3(*nrm), dr.tolerance_length,
-                     float(dr.settings.overclosure_steps), s.clock, u, dr.overclosure], out))
-            else:
-                self._predict_cmds.append(cmd(
-                    kc.predict_crack_contact, dr.count,
-                    [dr.slaves, dr.faces, dr.face_is_quad, m.x0, m.mass, m.bc_mask, dr.tolerance_length,
-                     float(dr.settings.overclosure_steps), s.clock, u, dr.candidates, dr.candidate_count,
-                     dr.u_at_build, dr.centroids, dr.face_reach, dr.overclosure, dr.c_slot], out))
-            mirror_lambda = dr.mirror.c_lambda if dr.mirror is not None else dr.c_lambda
-            if dr.mirror is not None:
-                self._partition_cmds.append(cmd(
-                    kc.find_mirror_constraints, dr.count,
-                    [dr.slaves, dr.mirror.slave_index, dr.c_face, dr.c_weight, dr.mirror.c_face], [dr.c_partner]))
-            self._normal_cmds.append(cmd(
-                kc.correct_crack_contact_normal, dr.count,
-                [dr.slaves, m.x0, m.mass, m.bc_mask, dr.tolerance_length, dr.partition, dr.c_partner, mirror_lambda,
-                 s.clock, u, self.force_n,
-                 dr.c_face, dr.c_weight, dr.c_normal, dr.c_gap, dr.c_w], [dr.c_lambda, self.dforce, self.stats]))
-            if dr.settings.mu > 0:
-                self._friction_cmds.append(cmd(
-                    kc.correct_crack_contact_friction, dr.count,
-                    [dr.slaves, m.mass, m.bc_mask, float(dr.settings.mu), dr.partition, dr.c_partner, mirror_lambda,
-                     s.clock, s.v_half,
-                     self.force_n, self.force_t, dr.c_face, dr.c_weight, dr.c_normal, dr.c_w, dr.c_lambda],
-                    [dr.c_friction, self.dforce]))
-            for energy in (0, 1):
-                self._penalty_cmds.append(cmd(
-                    kc.eval_penalty_contact_force, dr.count,
-                    [dr.slaves, m.x0, float(dr.settings.penalty), dr.partition, energy, u, dr.c_face, dr.c_weight,
-                     dr.c_normal, dr.c_gap], [s.f_contact, dr.c_lambda, self.stats]))
-        self._sum_cmds = [cmd(kc.sum_contact_forces, dr.count, [dr.c_lambda, dr.c_friction], [self.stats])
-                          for dr in self.directions]
-        nodes = self.node_ids.size
-        self._accumulate_n = cmd(kc.accumulate_contact_force, nodes, [self.nodes, self.dforce], [self.force_n])
-        self._accumulate_t = cmd(kc.accumulate_contact_force, nodes, [self.nodes, self.dforce], [self.force_t])
-        self._apply_cmds = [cmd(kc.apply_contact_correction, nodes,
-                                [self.nodes, m.mass, m.bc_mask, s.clock, energy, s.f_ext_n, s.f_damp_n],
-                                [self.force_n, self.force_t, s.a, s.v_half, s.u, s.w_ext, s.w_damp, s.w_contact,
-                                 s.w_friction, s.energy]) for energy in (0, 1)]
-        self._friction_passes = max([dr.settings.friction_iterations for dr in self.directions] + [0])
+        self._friction_passes = max([dr.settings.friction_iterations for dr in self.directions if dr.settings.mu > 0]
+                                    + [0])
         self._tolerance = min(dr.settings.tolerance for dr in self.directions)
         self._max_iterations = max(dr.settings.max_iterations for dr in self.directions)
         self._skin = min(dr.skin for dr in self.directions)
+        self._reset = cmd(kc.reset_contact_stats, max(kc.STAT_SLOTS, kc.ISTAT_SLOTS), [g])
+        self._reset_residual = cmd(kc.reset_contact_residual, 1, [g])
+        self._predict_cmds, self._normal_cmds, self._friction_cmds, self._penalty_cmds = [], [], [], []
+        self._partition_cmds = []
+        for dr in self.directions:
+            mirror = (dr.mirror or dr).struct
+            if dr.faces is not None:
+                self._predict_cmds.append(cmd(kc.eval_contact_face_centres, dr.faces.shape[0], [dr.struct, g]))
+            self._predict_cmds.append(cmd(kc.predict_contact, dr.count, [dr.struct, g]))
+            if dr.mirror is not None:
+                self._partition_cmds.append(cmd(kc.find_mirror_constraints, dr.count, [dr.struct, mirror]))
+            self._normal_cmds.append(cmd(kc.correct_contact_normal, dr.count, [dr.struct, mirror, g]))
+            if dr.settings.mu > 0:
+                self._friction_cmds.append(cmd(kc.correct_contact_friction, dr.count, [dr.struct, mirror, g]))
+            for energy in (0, 1):
+                self._penalty_cmds.append(cmd(
+                    kc.eval_penalty_contact_force, dr.count,
+                    [dr.slaves, m.x0, float(dr.settings.penalty), dr.partition, energy, s.u, dr.c_face, dr.c_weight,
+                     dr.c_normal, dr.c_gap], [s.f_contact, dr.c_lambda, self.stats]))
+        self._sum_cmds = [cmd(kc.sum_contact_forces, dr.count, [dr.c_lambda, dr.c_friction], [self.sum_stats])
+                          for dr in self.directions]
+        nodes = self.node_ids.size
+        self._accumulate_n = cmd(kc.accumulate_contact_force, nodes, [g, 0])
+        self._accumulate_t = cmd(kc.accumulate_contact_force, nodes, [g, 1])
+        self._apply_cmds = [cmd(kc.apply_contact_correction, nodes, [g, energy]) for energy in (0, 1)]
+        self._fused_cmds = [cmd(kc.contact_increment, 1,
+                                [self.device_directions, g, 0.5 * self._skin, self._tolerance, self._max_iterations,
+                                 self._friction_passes, energy]) for energy in (0, 1)] if self.directions else []
 
     def _predict(self):
         self._reset.launch()
@@ -322,7 +412,7 @@ class ContactSystem:
             c.launch()
         for c in self._partition_cmds:
             c.launch()
-        return self.stats.numpy(), self.istats.numpy()
+        return self._read_stats()
 
     def pair(self):
         """Search (rebuilding candidates when stale) and project every slave in the state's configuration."""
@@ -337,14 +427,19 @@ class ContactSystem:
     # --- kinematic correction ------------------------------------------------------------------------------
     def correct(self, energy: bool) -> None:
         """DESIGN §1.8 steps 2–5 on the predicted state (u*, v*, a*)."""
+        if self.fused:
+            self._correct_fused(energy)
+            return
+        self._unread = False
         stats, istats = self.pair()
         active = int(istats[kc.ISTAT_ACTIVE])
-        self.last = {"active": active, "paired": int(istats[kc.ISTAT_PAIRED]),
+        self._last = {"active": active, "paired": int(istats[kc.ISTAT_PAIRED]),
                      "penetration_predicted": float(stats[kc.STAT_MAX_PENETRATION])}
-        self.iterations = 0
-        self.max_residual = 0.0
+        self._iterations = 0
+        self._max_residual = 0.0
         if active == 0:
-            self.last.update(iterations=0, residual_m=0.0)
+            self._max_residual_relative = 0.0
+            self._last.update(iterations=0, residual_m=0.0)
             if energy:  # the work done by contact so far still belongs in the balance
                 self._apply_cmds[1].launch()
             return
@@ -355,33 +450,51 @@ class ContactSystem:
             for c in self._normal_cmds:
                 c.launch()
             self._accumulate_n.launch()
-            st = self.stats.numpy()
+            st = self._read_stats()[0]
             rel, residual = float(st[kc.STAT_MAX_GAP]), float(st[kc.STAT_RESIDUAL])
             if it > 0 and rel <= self._tolerance:
                 converged = True
                 break
-            self.iterations = it + 1
+            self._iterations = it + 1
         if not converged:
             self.nonconverged += 1
             log.warning("kinematic contact did not converge in %d iterations: residual %.3g of the element size",
                         self._max_iterations, rel)
-        self.max_residual = residual
-        self.max_residual_relative = rel
+        self._max_residual = residual
+        self._max_residual_relative = rel
         for _ in range(self._friction_passes if self._friction_cmds else 0):
             for c in self._friction_cmds:
                 c.launch()
             self._accumulate_t.launch()
         self._apply_cmds[int(energy)].launch()
-        self.last.update(iterations=self.iterations, residual_m=residual, residual_relative=rel)
+        self._last.update(iterations=self._iterations, residual_m=residual, residual_relative=rel)
+
+    def _correct_fused(self, energy: bool) -> None:
+        """The same increment as one launch (``contact_increment``), relaunched once after a candidate rebuild."""
+        if self._stale:
+            self.rebuild(self.state.u)
+        cmd = self._fused_cmds[int(energy)]
+        cmd.launch()
+        stats, istats = self._read_stats()
+        if istats[kc.ISTAT_REBUILD]:
+            self.rebuild(self.state.u)
+            cmd.launch()
+            stats, istats = self._read_stats()
+        self._unread = True
+        if istats[kc.ISTAT_NONCONVERGED]:
+            self.nonconverged += 1
+            log.warning("kinematic contact did not converge in %d iterations: residual %.3g of the element size",
+                        self._max_iterations, float(stats[kc.STAT_MAX_GAP]))
 
     # --- penalty -------------------------------------------------------------------------------------------
     def penalty_force(self, energy: bool) -> None:
         """DESIGN §1.10: f_N = k_p δ from u_n into state.f_contact (before the update)."""
+        self._unread = False
         stats, istats = self.pair()
-        self.last = {"active": int(istats[kc.ISTAT_ACTIVE]), "paired": int(istats[kc.ISTAT_PAIRED]),
-                     "penetration_predicted": float(stats[kc.STAT_MAX_PENETRATION]), "iterations": 0,
-                     "residual_m": float(stats[kc.STAT_MAX_PENETRATION])}
-        self.max_residual = float(stats[kc.STAT_MAX_PENETRATION])
+        self._last = {"active": int(istats[kc.ISTAT_ACTIVE]), "paired": int(istats[kc.ISTAT_PAIRED]),
+                      "penetration_predicted": float(stats[kc.STAT_MAX_PENETRATION]), "iterations": 0,
+                      "residual_m": float(stats[kc.STAT_MAX_PENETRATION])}
+        self._max_residual = float(stats[kc.STAT_MAX_PENETRATION])
         for k in range(len(self.directions)):
             self._penalty_cmds[2 * k + int(energy)].launch()
 
@@ -425,10 +538,10 @@ class ContactSystem:
 
     def resultants(self) -> tuple[float, float]:
         """(Σ normal force, Σ friction force magnitude) [N] over all constraints, as applied in the last step."""
-        self._reset.launch()
+        self.sum_stats.zero_()
         for c in self._sum_cmds:
             c.launch()
-        st = self.stats.numpy()
+        st = self.sum_stats.numpy()
         return float(st[kc.STAT_NORMAL_FORCE]), float(st[kc.STAT_FRICTION_FORCE])
 
 
