@@ -82,18 +82,6 @@ def constraint_inverse_mass(node: int, face: wp.vec4i, w: wp.vec4, e: wp.vec3, m
 
 
 @wp.func
-def face_point(face: wp.vec4i, w: wp.vec4, x0: wp.array(dtype=wp.vec3), u: wp.array(dtype=wp.vec3),
-               origin: wp.vec3) -> wp.vec3:
-    """Σ_k N_k x_k relative to ``origin`` (reference differences first: exact for coincident twins in float32)."""
-    p = wp.vec3(0.0)
-    for k in range(4):
-        node = face[k]
-        if node >= 0:
-            p += w[k] * ((x0[node] - origin) + u[node])
-    return p
-
-
-@wp.func
 def closest_point_triangle(p: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3) -> wp.vec3:
     """Barycentric weights (w_a, w_b, w_c) of the point of triangle abc closest to p (Ericson 2005, §5.1.5)."""
     ab = b - a
@@ -142,32 +130,35 @@ def project_on_face(p: wp.vec3, x_a: wp.vec3, x_b: wp.vec3, x_c: wp.vec3, x_d: w
         bc = closest_point_triangle(p, x_a, x_b, x_c)
         n = wp.normalize(wp.cross(x_b - x_a, x_c - x_a))
         return wp.vec4(bc[0], bc[1], bc[2], 0.0), n
+    # x(ξ, η) = c0 + c1 ξ + c2 η + c3 ξη, so x_,ξ = c1 + c3 η and x_,η = c2 + c3 ξ
+    s = wp.float32(0.25)
+    c1 = s * ((x_b - x_a) + (x_c - x_d))
+    c2 = s * ((x_d - x_a) + (x_c - x_b))
+    c3 = s * ((x_a - x_b) + (x_c - x_d))
+    c0 = s * ((x_a + x_b) + (x_c + x_d))
     # start at the face node closest to p: a slave on a node of the master face (conforming cracks: the twin
     # node) is then found in one step, others in two or three
     xi = wp.float32(-1.0)
     eta = wp.float32(-1.0)
     d_best = wp.length_sq(x_a - p)
-    d = wp.length_sq(x_b - p)
-    if d < d_best:
-        d_best = d
+    dd = wp.length_sq(x_b - p)
+    if dd < d_best:
+        d_best = dd
         xi = 1.0
         eta = -1.0
-    d = wp.length_sq(x_c - p)
-    if d < d_best:
-        d_best = d
+    dd = wp.length_sq(x_c - p)
+    if dd < d_best:
+        d_best = dd
         xi = 1.0
         eta = 1.0
-    d = wp.length_sq(x_d - p)
-    if d < d_best:
+    dd = wp.length_sq(x_d - p)
+    if dd < d_best:
         xi = -1.0
         eta = 1.0
+    t_xi = c1 + c3 * eta
+    t_eta = c2 + c3 * xi
     for it in range(8):
-        s = wp.float32(0.25)
-        x = s * ((1.0 - xi) * (1.0 - eta) * x_a + (1.0 + xi) * (1.0 - eta) * x_b
-                 + (1.0 + xi) * (1.0 + eta) * x_c + (1.0 - xi) * (1.0 + eta) * x_d)
-        t_xi = s * ((1.0 - eta) * (x_b - x_a) + (1.0 + eta) * (x_c - x_d))
-        t_eta = s * ((1.0 - xi) * (x_d - x_a) + (1.0 + xi) * (x_c - x_b))
-        r = x - p
+        r = (c0 - p) + c1 * xi + c2 * eta + c3 * (xi * eta)
         a11 = wp.dot(t_xi, t_xi)
         a12 = wp.dot(t_xi, t_eta)
         a22 = wp.dot(t_eta, t_eta)
@@ -176,18 +167,18 @@ def project_on_face(p: wp.vec3, x_a: wp.vec3, x_b: wp.vec3, x_c: wp.vec3, x_d: w
         det = a11 * a22 - a12 * a12
         if det <= 0.0:
             break
-        xi_new = wp.clamp(xi + (b1 * a22 - b2 * a12) / det, -1.0, 1.0)
-        eta_new = wp.clamp(eta + (a11 * b2 - a12 * b1) / det, -1.0, 1.0)
+        inv_det = 1.0 / det
+        xi_new = wp.clamp(xi + (b1 * a22 - b2 * a12) * inv_det, -1.0, 1.0)
+        eta_new = wp.clamp(eta + (a11 * b2 - a12 * b1) * inv_det, -1.0, 1.0)
         step = wp.abs(xi_new - xi) + wp.abs(eta_new - eta)
         xi = xi_new
         eta = eta_new
+        t_xi = c1 + c3 * eta
+        t_eta = c2 + c3 * xi
         if step < 1.0e-6:
             break
-    s = wp.float32(0.25)
     w = wp.vec4(s * (1.0 - xi) * (1.0 - eta), s * (1.0 + xi) * (1.0 - eta), s * (1.0 + xi) * (1.0 + eta),
                 s * (1.0 - xi) * (1.0 + eta))
-    t_xi = s * ((1.0 - eta) * (x_b - x_a) + (1.0 + eta) * (x_c - x_d))
-    t_eta = s * ((1.0 - xi) * (x_d - x_a) + (1.0 + xi) * (x_c - x_b))
     return w, wp.normalize(wp.cross(t_xi, t_eta))
 
 
@@ -398,6 +389,7 @@ def predict_face_slave(d: ContactDirection, s: int, g: ContactNodes):
     best_face = wp.vec4i(-1, -1, -1, -1)
     best_w = wp.vec4(0.0)
     best_n = wp.vec3(0.0)
+    best_xm = wp.vec3(0.0)
     # the last step's partner first: it is almost always the answer, and then the bound below skips the rest
     first = wp.min(wp.max(d.c_slot[s], 0), wp.max(count - 1, 0))
     for jj in range(count):
@@ -431,6 +423,7 @@ def predict_face_slave(d: ContactDirection, s: int, g: ContactNodes):
                 best_face = wp.vec4i(face[0], face[1], face[2], -1)
             best_w = w
             best_n = n
+            best_xm = x_m
     d.c_lambda[s] = 0.0
     d.c_friction[s] = wp.vec3(0.0)
     d.c_face[s] = best_face
@@ -439,13 +432,15 @@ def predict_face_slave(d: ContactDirection, s: int, g: ContactNodes):
         d.c_w[s] = 0.0
         return
     wp.atomic_add(g.istats, ISTAT_PAIRED, 1)
-    x_m = face_point(best_face, best_w, g.x0, g.u, origin)
-    delta = wp.dot(x_m - p, best_n)  # E5: > 0 is penetration
-    x_ref = wp.vec3(0.0)
-    for k in range(4):
-        if best_face[k] >= 0:
-            x_ref += best_w[k] * (g.x0[best_face[k]] - origin)
-    allowed = overclosure_allowance(s, wp.dot(x_ref, best_n), d.tolerance_length, d.overclosure_steps, g.clock,
+    delta = wp.dot(best_xm - p, best_n)  # E5: > 0 is penetration
+    reference_penetration = wp.float32(0.0)
+    if g.clock[CLOCK_STEP] == wp.float64(0.0):  # the overclosure of the reference configuration (u = 0)
+        x_ref = wp.vec3(0.0)
+        for k in range(4):
+            if best_face[k] >= 0:
+                x_ref += best_w[k] * (g.x0[best_face[k]] - origin)
+        reference_penetration = wp.dot(x_ref, best_n)
+    allowed = overclosure_allowance(s, reference_penetration, d.tolerance_length, d.overclosure_steps, g.clock,
                                     d.overclosure)
     delta = delta - allowed
     d.c_weight[s] = best_w
@@ -586,6 +581,9 @@ def friction_pass_slave(d: ContactDirection, m: ContactDirection, s: int, g: Con
     face = d.c_face[s]
     if face[0] == -1 or d.c_w[s] == 0.0:
         return
+    f_old = d.c_friction[s]
+    if d.c_lambda[s] == 0.0 and f_old[0] == 0.0 and f_old[1] == 0.0 and f_old[2] == 0.0:
+        return  # no normal force, no friction force: the cap μλ = 0 keeps it so
     h = step_factors(g.clock)[0]
     node = d.slaves[s]
     w = d.c_weight[s]
@@ -599,7 +597,6 @@ def friction_pass_slave(d: ContactDirection, m: ContactDirection, s: int, g: Con
     v_rel = v_s - v_m
     v_t = v_rel - wp.dot(v_rel, n) * n
     speed = wp.length(v_t)
-    f_old = d.c_friction[s]
     f_new = f_old
     if speed > 0.0:
         e = v_t / speed
@@ -633,6 +630,8 @@ def apply_node(i: int, g: ContactNodes, energy_on: int):
     over ½(u_{n+1} − u_{n−1}) like every other force, and the predictor's energy terms brought up to date."""
     fn = g.force_n[i]
     ft = g.force_t[i]
+    if energy_on == 0 and wp.length_sq(fn) == 0.0 and wp.length_sq(ft) == 0.0:
+        return  # nothing to correct, and the work terms would add zeros
     g.force_n[i] = wp.vec3(0.0)
     g.force_t[i] = wp.vec3(0.0)
     inv_m = inverse_mass(i, g.mass, g.bc_mask)
