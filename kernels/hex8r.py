@@ -110,7 +110,8 @@ def node_values(c_xi: wp.vec3, c_eta: wp.vec3, c_zeta: wp.vec3, c_eta_zeta: wp.v
 
 @functools.cache
 def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool, beta_damping: bool,
-                                     bulk_viscosity: bool, energy: bool, parallelepiped: bool = False):
+                                     bulk_viscosity: bool, energy: bool, parallelepiped: bool = False,
+                                     axis_aligned: bool = False):
     """Force kernel for hex8R, specialised at build time (DESIGN §2.4).
 
     Args:
@@ -121,7 +122,10 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
         energy: Add the stiffness-form hourglass energy into the energy array.
         parallelepiped: Every shape of the block is a parallelepiped: moments by the butterfly, ``shape_b`` holds
             one B = J⁻¹/8 per shape (shape (S, 3) of rows) and ``shape_gamma`` is not read.
+        axis_aligned: Parallelepipeds with edges along x, y, z (B diagonal): H and the force moments scale the
+            moments' columns instead of multiplying by B (a further ~20 % of the element cost).
     """
+    assert parallelepiped or not axis_aligned
     need_velocity = viscous_hourglass or beta_damping or bulk_viscosity
 
     @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
@@ -168,11 +172,22 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
             n7 = elem_nodes[e, 7]
             B = wp.matrix_from_rows(shape_b[s, 0], shape_b[s, 1], shape_b[s, 2])
             U, q0, q1, q2, q3 = node_moments(u[n0], u[n1], u[n2], u[n3], u[n4], u[n5], u[n6], u[n7])
-            H = U * B
+            if wp.static(axis_aligned):
+                Bd = wp.vec3(B[0, 0], B[1, 1], B[2, 2])
+                H = wp.mat33(U[0, 0] * Bd[0], U[0, 1] * Bd[1], U[0, 2] * Bd[2],
+                             U[1, 0] * Bd[0], U[1, 1] * Bd[1], U[1, 2] * Bd[2],
+                             U[2, 0] * Bd[0], U[2, 1] * Bd[1], U[2, 2] * Bd[2])
+            else:
+                H = U * B
             if wp.static(need_velocity):
                 V, r0, r1, r2, r3 = node_moments(v_half[n0], v_half[n1], v_half[n2], v_half[n3], v_half[n4],
                                                  v_half[n5], v_half[n6], v_half[n7])
-                Hv = V * B
+                if wp.static(axis_aligned):
+                    Hv = wp.mat33(V[0, 0] * Bd[0], V[0, 1] * Bd[1], V[0, 2] * Bd[2],
+                                  V[1, 0] * Bd[0], V[1, 1] * Bd[1], V[1, 2] * Bd[2],
+                                  V[2, 0] * Bd[0], V[2, 1] * Bd[1], V[2, 2] * Bd[2])
+                else:
+                    Hv = V * B
         else:
             # Σ_I b_I = 0 and Σ_I γ_Iα = 0, so displacements relative to node 0 give the same H and q with less
             # float32 cancellation when the element mostly translates.
@@ -244,7 +259,10 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
 
         if wp.static(parallelepiped):
             # f_I = σ b_I + Σ_α Γ_Iα C q_α: moments (Bσ)_row k for ξ, η, ζ and hq_α for the hourglass patterns
-            P = B * sigma
+            if wp.static(axis_aligned):
+                P = wp.matrix_from_rows(Bd[0] * sigma[0], Bd[1] * sigma[1], Bd[2] * sigma[2])
+            else:
+                P = B * sigma
             f0, f1, f2, f3, f4, f5, f6, f7 = node_values(P[0], P[1], P[2], hq0, hq1, hq2, hq3)
             wp.atomic_add(f_int, n0, f0)
             wp.atomic_add(f_int, n1, f1)
@@ -255,7 +273,10 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
             wp.atomic_add(f_int, n6, f6)
             wp.atomic_add(f_int, n7, f7)
             if wp.static(need_velocity):
-                Pd = B * sigma_d
+                if wp.static(axis_aligned):
+                    Pd = wp.matrix_from_rows(Bd[0] * sigma_d[0], Bd[1] * sigma_d[1], Bd[2] * sigma_d[2])
+                else:
+                    Pd = B * sigma_d
                 d0, d1, d2, d3, d4, d5, d6, d7 = node_values(Pd[0], Pd[1], Pd[2], dq0, dq1, dq2, dq3)
                 wp.atomic_add(f_damp, n0, d0)
                 wp.atomic_add(f_damp, n1, d1)

@@ -183,8 +183,9 @@ def test_orthotropic_rotation_matches_rotated_geometry():
     np.testing.assert_allclose(K_rot_mat[0], Q @ K_rot_geo[0] @ Q.T, rtol=0, atol=1e-9 * np.abs(K_rot_mat).max())
 
 
-def graded_parallelepiped_mesh(seed=3):
-    """3×2×2 hexes on graded grid lines, mapped by a shear and a rotation: 12 parallelepipeds, all of distinct shape."""
+def graded_parallelepiped_mesh(seed=3, sheared=True):
+    """3×2×2 hexes on graded grid lines, mapped by a shear and a rotation (or left axis-aligned): 12
+    parallelepipeds, all of distinct shape."""
     gx, gy, gz = np.array([0.0, 0.01, 0.025, 0.045]), np.array([0.0, 0.008, 0.02]), np.array([0.0, 0.006, 0.01])
     X, Y, Z = np.meshgrid(gx, gy, gz, indexing="ij")
     pts = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
@@ -192,6 +193,8 @@ def graded_parallelepiped_mesh(seed=3):
     hexes = np.array([[idx(i, j, k), idx(i + 1, j, k), idx(i + 1, j + 1, k), idx(i, j + 1, k),
                        idx(i, j, k + 1), idx(i + 1, j, k + 1), idx(i + 1, j + 1, k + 1), idx(i, j + 1, k + 1)]
                       for i in range(3) for j in range(2) for k in range(2)])
+    if not sheared:
+        return pts, hexes
     shear = np.array([[1.0, 0.3, -0.2], [0.0, 1.0, 0.25], [0.0, 0.0, 1.0]])
     q, _ = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
     rotation = q * np.sign(np.linalg.det(q))
@@ -205,23 +208,23 @@ def general_hex8r_force(model, u, v):
     blk = model.blocks[0]
     first = np.unique(blk.elem_shape, return_index=True)[1]
     _, grad = el.hex8_volume_and_mean_gradient(model.coords[blk.connectivity[first]])
-    fast_b = blk.device_arrays["shape_b"]
+    fast = blk.device_arrays["shape_b"], blk.parallelepiped, blk.axis_aligned
     blk.device_arrays["shape_b"] = wp.array(grad.astype(np.float32), dtype=wp.vec3, device=model.device)
-    blk.parallelepiped = False
+    blk.parallelepiped = blk.axis_aligned = False
     try:
         return internal_force(model, u, v)
     finally:
-        blk.device_arrays["shape_b"] = fast_b
-        blk.parallelepiped = True
+        blk.device_arrays["shape_b"], blk.parallelepiped, blk.axis_aligned = fast
 
 
+@pytest.mark.parametrize("sheared", [True, False], ids=["sheared", "axis-aligned"])
 @pytest.mark.parametrize("material,hourglass,damped", [(STEEL, "stiffness", False), (STEEL, "viscous", True),
                                                         (PLY, "stiffness", True), (PLY, "viscous", False)],
                          ids=["iso-stiffness", "iso-viscous-damped", "ortho-stiffness-damped", "ortho-viscous"])
-def test_hex8r_parallelepiped_path_matches_general_and_stiffness(material, hourglass, damped):
-    """The butterfly kernel for parallelepipeds (DESIGN §2.4 specialisation) gives the general path's f_int and
-    f_damp, and f_int = K_e u from the float64 element stiffness."""
-    pts, conn = graded_parallelepiped_mesh()
+def test_hex8r_parallelepiped_path_matches_general_and_stiffness(material, hourglass, damped, sheared):
+    """The butterfly kernels for parallelepipeds and axis-aligned boxes (DESIGN §2.4 specialisations) give the
+    general path's f_int and f_damp, and f_int = K_e u from the float64 element stiffness."""
+    pts, conn = graded_parallelepiped_mesh(sheared=sheared)
     b = wc.ModelBuilder()
     b.add_nodes(pts)
     orientation = None if material.isotropic else np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))[0]
@@ -233,7 +236,7 @@ def test_hex8r_parallelepiped_path_matches_general_and_stiffness(material, hourg
         b.set_bulk_viscosity(0.06)
     model = b.finalize("cpu")
     blk = model.blocks[0]
-    assert blk.parallelepiped and np.unique(blk.elem_shape).size == 12
+    assert blk.parallelepiped and blk.axis_aligned == (not sheared) and np.unique(blk.elem_shape).size == 12
     rng = np.random.default_rng(7)
     u = 1e-5 * rng.normal(size=pts.shape) + 1e-3  # a translation on top: the moments must cancel it
     v = 1e-1 * rng.normal(size=pts.shape)
@@ -254,7 +257,10 @@ def test_hex8r_parallelepiped_path_matches_general_and_stiffness(material, hourg
 def test_hex8r_parallelepiped_detection():
     """Graded, sheared, rotated boxes take the butterfly path; a distorted mesh does not."""
     pts, conn = graded_parallelepiped_mesh()
-    assert build("hex8r", pts, conn).blocks[0].parallelepiped
+    blk = build("hex8r", pts, conn).blocks[0]
+    assert blk.parallelepiped and not blk.axis_aligned
+    blk = build("hex8r", *graded_parallelepiped_mesh(sheared=False)).blocks[0]
+    assert blk.parallelepiped and blk.axis_aligned
     pts, conn = distorted_cube_mesh()
     assert not build("hex8r", pts, conn).blocks[0].parallelepiped
     assert not build("hex8", *graded_parallelepiped_mesh()).blocks[0].parallelepiped  # hex8r only

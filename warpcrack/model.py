@@ -95,6 +95,7 @@ class ElementBlock:
     shape_K: np.ndarray | None = None
     shape_dt: np.ndarray | None = None
     parallelepiped: bool = False  # hex8R: every shape is a parallelepiped (butterfly force kernel, DESIGN §2.4)
+    axis_aligned: bool = False  # hex8R: ... with edges along x, y, z (B = J⁻¹/8 diagonal)
     device_arrays: dict = dataclasses.field(default_factory=dict)
 
     @property
@@ -953,6 +954,8 @@ def _upload_model(model, blocks, mass, mask, bc_vel, bc_amp, v0):
         if b.parallelepiped:
             # b_I = Bᵀ g_I with B = (1/8) Σ_I g_I ⊗ b_I = J⁻¹/8: three rows per shape instead of eight b_I
             grad = np.einsum("Ik,nIj->nkj", el.HEX8_XI, grad) / 8.0
+            off_diagonal = grad * (1.0 - np.eye(3))
+            b.axis_aligned = bool(np.abs(off_diagonal).max() <= _PARALLELEPIPED_TOLERANCE * np.abs(grad).max())
         d = {
             "elem_nodes": wp.array(b.connectivity.astype(np.int32), dtype=wp.int32),
             "elem_shape": wp.array(b.elem_shape, dtype=wp.int32),

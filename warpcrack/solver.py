@@ -72,7 +72,8 @@ class ExplicitSolver:
             if b.kind == "hex8r":
                 kernel = eval_hex8r_internal_force_kernel(
                     orthotropic=not b.material.isotropic, viscous_hourglass=b.hourglass == "viscous",
-                    beta_damping=beta_on, bulk_viscosity=bulk_on, energy=energy, parallelepiped=b.parallelepiped)
+                    beta_damping=beta_on, bulk_viscosity=bulk_on, energy=energy, parallelepiped=b.parallelepiped,
+                    axis_aligned=b.axis_aligned)
                 inputs = [d["elem_nodes"], d["elem_shape"], d["shape_b"], d["shape_gamma"], d["shape_volume"],
                           d["shape_hourglass"], d["shape_lame"], d["shape_D"], d["shape_bulk"], float(m.beta),
                           s.u, s.v_half]
