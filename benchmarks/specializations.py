@@ -110,7 +110,7 @@ def main(argv=None):
         wp.launch(advance_clock, dim=1, inputs=[clock], device="cpu")
     t_plain_launch = (time.perf_counter() - t0) / reps
     row("recorded launch vs plain wp.launch (one kernel)", t_rec, t_plain_launch,
-        f"a step is {len(quiet(base).solver._steps[False]) + 1} launches")
+        f"a step is {sum(map(len, quiet(base).solver._steps[False])) + 1} launches")
     # contact: friction pass at μ = 0 skipped; HashGrid rebuild only past half the skin
     import contact_overhead as co
 

@@ -52,6 +52,39 @@ def nodal_external_force(
     return f
 
 
+@wp.func
+def prescribed_motion(
+    i: int,
+    t_half: wp.float64,
+    bc_mask: wp.array(dtype=wp.int32),
+    bc_velocity: wp.array(dtype=wp.vec3),
+    bc_amplitude: wp.array(dtype=wp.int32),
+    amp_kind: wp.array(dtype=wp.int32),
+    amp_params: wp.array2d(dtype=wp.float64),
+    table_t: wp.array(dtype=wp.float64),
+    table_v: wp.array(dtype=wp.float64),
+    m: wp.float32,
+    h: wp.float32,
+    v_old: wp.vec3,
+    f_rest: wp.vec3,
+    acc: wp.vec3,
+    v_new: wp.vec3,
+    f_e: wp.vec3,
+):
+    """Prescribed dofs of node i take their velocity at t_{n+½}; the force that enforces it (the reaction) is
+    external work, so it enters f_e: f_e = m a + f_rest with f_rest = f_int + f_damp − f_c. Returns (a, v, f_e)."""
+    mask = bc_mask[i]
+    if mask != 0:
+        amp = amplitude_value(bc_amplitude[i], t_half, amp_kind, amp_params, table_t, table_v)
+        v_p = wp.float32(amp) * bc_velocity[i]
+        for k in range(3):
+            if (mask >> k) & 1:
+                v_new[k] = v_p[k]
+                acc[k] = (v_new[k] - v_old[k]) / h
+                f_e[k] = m * acc[k] + f_rest[k]
+    return acc, v_new, f_e
+
+
 @functools.cache
 def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool, contact: int = 0,
                                         damping: bool = True):
@@ -135,18 +168,9 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
         h = wp.float32(0.5) * (dt_prev + dt_next)
         v_new = v_old + h * acc
 
-        mask = bc_mask[i]
-        if mask != 0:
-            # Prescribed dofs take their velocity at t_{n+½}; the force that enforces it (the reaction) is
-            # external work, so it enters f_e.
-            amp = amplitude_value(bc_amplitude[i], t + wp.float64(0.5) * clock[CLOCK_DT_NEXT], amp_kind,
-                                  amp_params, table_t, table_v)
-            v_p = wp.float32(amp) * bc_velocity[i]
-            for k in range(3):
-                if (mask >> k) & 1:
-                    v_new[k] = v_p[k]
-                    acc[k] = (v_new[k] - v_old[k]) / h
-                    f_e[k] = m * acc[k] + f_i[k] + f_d[k] - f_c[k]
+        acc, v_new, f_e = prescribed_motion(i, t + wp.float64(0.5) * clock[CLOCK_DT_NEXT], bc_mask, bc_velocity,
+                                            bc_amplitude, amp_kind, amp_params, table_t, table_v, m, h, v_old,
+                                            f_i + f_d - f_c, acc, v_new, f_e)
 
         # E4: u_{n+1} = u_n + Δt_{n+1} v_{n+½}
         u_old = u[i]
@@ -187,3 +211,133 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
             f_damp[i] = wp.vec3(0.0)
 
     return integrate_central_difference
+
+
+@functools.cache
+def integrate_free_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: bool = True):
+    """The update of a step without energy bookkeeping for a node with no load, no prescribed dof and no gravity
+    (DESIGN §2.4): the hot loop over all nodes, without the branches of the general kernel. The few loaded or
+    prescribed nodes are prepared before it by ``prepare_special_nodes_kernel`` so that this same update gives
+    them the general kernel's result. Arguments as in ``integrate_central_difference_kernel``."""
+
+    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
+    def integrate_free_nodes(
+        mass: wp.array(dtype=wp.float32),
+        alpha: wp.float32,
+        clock: wp.array(dtype=wp.float64),
+        f_int: wp.array(dtype=wp.vec3),
+        f_damp: wp.array(dtype=wp.vec3),
+        u: wp.array(dtype=wp.vec3),
+        v_half: wp.array(dtype=wp.vec3),
+        w_damp: wp.array(dtype=wp.float64),
+        f_contact: wp.array(dtype=wp.vec3),
+        w_contact: wp.array(dtype=wp.float64),
+        a: wp.array(dtype=wp.vec3),
+        f_damp_n: wp.array(dtype=wp.vec3),
+    ):
+        i = wp.tid()
+        dt_prev = wp.float32(clock[CLOCK_DT_PREV])
+        dt_next = wp.float32(clock[CLOCK_DT_NEXT])
+        m = mass[i]
+        v_old = v_half[i]
+        f_d = wp.vec3(0.0)
+        if wp.static(damping):
+            f_d = f_damp[i]
+        if wp.static(alpha_damping):
+            f_d += alpha * m * v_old
+        f_c = wp.vec3(0.0)
+        if wp.static(contact == CONTACT_PENALTY):
+            f_c = f_contact[i]
+            f_contact[i] = wp.vec3(0.0)
+        acc = (f_c - f_int[i] - f_d) * (wp.float32(1.0) / m)
+        if dt_prev == wp.float32(0.0):  # first increment (see the general kernel)
+            v_old = v_old - wp.float32(0.5) * dt_next * acc
+            dt_prev = dt_next
+        v_new = v_old + wp.float32(0.5) * (dt_prev + dt_next) * acc
+        u[i] = u[i] + dt_next * v_new
+        if wp.static(damping or contact == CONTACT_PENALTY):
+            du = wp.float32(0.5) * dt_prev * v_old + wp.float32(0.5) * dt_next * v_new
+            if wp.static(damping):
+                w_damp[i] = w_damp[i] + wp.float64(wp.dot(f_d, du))
+            if wp.static(contact == CONTACT_PENALTY):
+                w_contact[i] = w_contact[i] + wp.float64(wp.dot(f_c, du))
+        if wp.static(contact == CONTACT_KINEMATIC and damping):
+            f_damp_n[i] = f_d
+        v_half[i] = v_new
+        a[i] = acc
+        f_int[i] = wp.vec3(0.0)
+        if wp.static(damping):
+            f_damp[i] = wp.vec3(0.0)
+
+    return integrate_free_nodes
+
+
+@functools.cache
+def prepare_special_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: bool = True):
+    """For the loaded and prescribed nodes (one thread each): the general kernel's a_n, v_{n+½} and f_ext (load
+    plus reaction), its external work and f_ext_n; then f_int (and f_damp) rewritten so that
+    ``integrate_free_nodes`` — which follows — computes exactly that a_n and the same damping and contact work."""
+
+    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
+    def prepare_special_nodes(
+        nodes: wp.array(dtype=wp.int32),
+        mass: wp.array(dtype=wp.float32),
+        bc_mask: wp.array(dtype=wp.int32),
+        bc_velocity: wp.array(dtype=wp.vec3),
+        bc_amplitude: wp.array(dtype=wp.int32),
+        alpha: wp.float32,
+        load_offsets: wp.array(dtype=wp.int32),
+        load_force: wp.array(dtype=wp.vec3),
+        load_amplitude: wp.array(dtype=wp.int32),
+        amp_kind: wp.array(dtype=wp.int32),
+        amp_params: wp.array2d(dtype=wp.float64),
+        table_t: wp.array(dtype=wp.float64),
+        table_v: wp.array(dtype=wp.float64),
+        clock: wp.array(dtype=wp.float64),
+        v_half: wp.array(dtype=wp.vec3),
+        f_contact: wp.array(dtype=wp.vec3),
+        f_int: wp.array(dtype=wp.vec3),
+        f_damp: wp.array(dtype=wp.vec3),
+        w_ext: wp.array(dtype=wp.float64),
+        f_ext_n: wp.array(dtype=wp.vec3),
+    ):
+        i = nodes[wp.tid()]
+        t = clock[CLOCK_TIME]
+        dt_prev = wp.float32(clock[CLOCK_DT_PREV])
+        dt_next = wp.float32(clock[CLOCK_DT_NEXT])
+        m = mass[i]
+        f_e = nodal_external_force(i, t, load_offsets, load_force, load_amplitude, amp_kind, amp_params, table_t,
+                                   table_v)
+        v_old = v_half[i]
+        f_d = wp.vec3(0.0)
+        if wp.static(damping):
+            f_d = f_damp[i]
+        if wp.static(alpha_damping):
+            f_d += alpha * m * v_old
+        f_c = wp.vec3(0.0)
+        if wp.static(contact == CONTACT_PENALTY):
+            f_c = f_contact[i]
+        f_i = f_int[i]
+        acc = (f_e - f_i - f_d + f_c) * (wp.float32(1.0) / m)
+        first = dt_prev == wp.float32(0.0)
+        if first:
+            v_old = v_old - wp.float32(0.5) * dt_next * acc
+            dt_prev = dt_next
+        h = wp.float32(0.5) * (dt_prev + dt_next)
+        v_new = v_old + h * acc
+        acc, v_new, f_e = prescribed_motion(i, t + wp.float64(0.5) * clock[CLOCK_DT_NEXT], bc_mask, bc_velocity,
+                                            bc_amplitude, amp_kind, amp_params, table_t, table_v, m, h, v_old,
+                                            f_i + f_d - f_c, acc, v_new, f_e)
+        du = wp.float32(0.5) * dt_prev * v_old + wp.float32(0.5) * dt_next * v_new
+        w_ext[i] = w_ext[i] + wp.float64(wp.dot(f_e, du))
+        if wp.static(contact == CONTACT_KINEMATIC):
+            f_ext_n[i] = f_e
+        # what integrate_free_nodes will read: a = (f_c − f_int − f_damp − α m v)/m must come out as acc, and on
+        # the first increment its v_{−½} = v − ½Δt a must be this one (a is the prescribed-motion acceleration now)
+        if first:
+            v_half[i] = v_old + wp.float32(0.5) * dt_next * acc
+        if wp.static(alpha_damping):
+            f_damp[i] = f_d - alpha * m * v_half[i]
+        f_int[i] = f_c - m * acc - f_d
+
+    return prepare_special_nodes

@@ -188,3 +188,56 @@ def test_history_and_energy_files_written_as_the_run_goes(tmp_path):
     assert np.all(hist[:, 1 + 9:] == 0.0)  # the clamp does not move
     energy = np.loadtxt(tmp_path / "energy.csv", delimiter=",", skiprows=2)
     assert energy.shape[0] == 20 and energy.shape[1] == 11
+
+
+def split_update_model(damped: bool, contact: str | None):
+    """A clamped hex8i beam with a tip load, a ramped prescribed velocity on the mid-span nodes, a uniform v_0 and
+    (optionally) Rayleigh damping, a delamination with kinematic or penalty contact."""
+    builder, mesh = beam_builder("hex8i", n=(16, 1, 4), size=(0.1, 0.01, 0.008))
+    if contact is not None:
+        mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=0.004, x=(0.03, 0.07)))
+        builder = mesh.to_builder(element="hex8i")
+        builder.fix("clamp")
+        kw = {"method": "penalty", "penalty": 1e9} if contact == "penalty" else {"mu": 0.2}
+        builder.add_crack_contact(crack, **kw)
+    builder.add_nodal_load("tip", total_force=(0.0, 0.0, -500.0), amplitude=wc.HalfSine(3e-5))
+    mid = np.flatnonzero(np.abs(mesh.points[:, 0] - 0.05) < 1e-9)
+    builder.prescribe_velocity(mid, (0.02, 0.0, 0.0), dofs="x", amplitude=wc.SmoothStep(0.0, 1e-5))
+    builder.set_initial_velocity((0.0, 0.0, 0.3))
+    if damped:
+        builder.set_rayleigh_damping(alpha=50.0, beta=2e-8)
+    return builder.finalize("cpu")
+
+
+FIELDS = ("u", "v_half", "a", "w_ext", "w_damp", "w_contact", "w_friction")
+
+
+def run_update(damped, contact, energy: bool, steps: int) -> dict:
+    sim = wc.Simulation(split_update_model(damped, contact))
+    solver = sim.solver
+    assert len(solver._steps[False][1]) == 2 and len(solver._steps[True][1]) == 1  # split / general update
+    for _ in range(steps):
+        solver.step(energy=energy)
+        solver.advance_clock()
+    return {k: getattr(sim.state, k).numpy().astype(np.float64).copy() for k in FIELDS}
+
+
+@pytest.mark.parametrize("damped,contact", [(True, None), (False, "kinematic"), (True, "kinematic"),
+                                            (False, "penalty")])
+def test_split_nodal_update_equals_general_update(damped, contact):
+    """Steps without energy bookkeeping prepare the loaded/prescribed nodes and then run one branch-free update
+    over all nodes (DESIGN §2.4); the general per-node update (energy steps) must give the same state and work.
+
+    After two increments (the first one included) every field agrees to float32 round-off. Over 300 the round-off
+    of the two orders of operations drifts apart in the highest modes, which velocities and accelerations carry
+    most (×ωΔt, ×ω²Δt²): there the displacements and the total work of each kind are compared."""
+    split, general = run_update(damped, contact, False, 2), run_update(damped, contact, True, 2)
+    for key in FIELDS:
+        ref = general[key]
+        assert np.abs(split[key] - ref).max() <= 1e-6 * max(np.abs(ref).max(), 1e-30), key
+    split, general = run_update(damped, contact, False, 300), run_update(damped, contact, True, 300)
+    assert np.abs(split["u"] - general["u"]).max() <= 1e-5 * np.abs(general["u"]).max()
+    for key in ("w_ext", "w_damp", "w_contact", "w_friction"):
+        total = general[key].sum()
+        assert abs(split[key].sum() - total) <= 1e-5 * abs(general["w_ext"].sum()), key
+    assert general["w_ext"].sum() > 0

@@ -8,6 +8,7 @@ handful of pre-packed launches.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import logging
 import math
@@ -20,7 +21,8 @@ import warp as wp
 
 from .kernels.hex8r import eval_hex8r_internal_force_kernel
 from .kernels.integrate import (CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY, advance_clock,
-                                integrate_central_difference_kernel)
+                                integrate_central_difference_kernel, integrate_free_nodes_kernel,
+                                prepare_special_nodes_kernel)
 from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .model import Model, State
 from .output import (ContactRecorder, CrackPointRecorder, EnergyRecorder, FieldWriter, HistoryRecorder,
@@ -87,23 +89,45 @@ class ExplicitSolver:
                                   record_cmd=True))
         return cmds
 
-    def _record(self, energy: bool) -> list:
+    def _record(self, energy: bool) -> tuple[list, list]:
+        """(element-force launches, nodal-update launches) of one increment.
+
+        The nodal update of a step without energy bookkeeping and without gravity is split (DESIGN §2.4): the few
+        loaded or prescribed nodes are prepared by one small launch, then one branch-free update runs over all
+        nodes. Energy steps (and models with gravity) use the general update, which does everything per node.
+        """
         m, s, c = self.model, self.state, self.control
-        cmds = self._element_launches(energy)
+        elements = self._element_launches(energy)
+        alpha_on, gravity_on = m.alpha > 0.0, bool(np.any(m.gravity != 0.0))
+        launch = functools.partial(wp.launch, device=m.device, record_cmd=True)
+        if not energy and not gravity_on:
+            special = np.flatnonzero((m.bc_mask.numpy() != 0) | (np.diff(c.load_offsets.numpy()) > 0))
+            update = []
+            if special.size:
+                self._special_nodes = wp.array(special.astype(np.int32), dtype=wp.int32, device=m.device)
+                update.append(launch(
+                    prepare_special_nodes_kernel(alpha_on, self._contact_mode, m.has_damping), dim=special.size,
+                    inputs=[self._special_nodes, m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, float(m.alpha),
+                            c.load_offsets, c.load_force, c.load_amplitude, c.amp_kind, c.amp_params, c.table_t,
+                            c.table_v, s.clock, s.v_half, s.f_contact, s.f_int, s.f_damp, s.w_ext, s.f_ext_n]))
+            update.append(launch(
+                integrate_free_nodes_kernel(alpha_on, self._contact_mode, m.has_damping), dim=m.node_count,
+                inputs=[m.mass, float(m.alpha), s.clock, s.f_int, s.f_damp, s.u, s.v_half, s.w_damp, s.f_contact,
+                        s.w_contact, s.a, s.f_damp_n]))
+            return elements, update
         kernel = integrate_central_difference_kernel(
-            energy=energy, alpha_damping=m.alpha > 0.0, gravity=bool(np.any(m.gravity != 0.0)),
-            contact=self._contact_mode, damping=m.has_damping)
-        cmds.append(wp.launch(
+            energy=energy, alpha_damping=alpha_on, gravity=gravity_on, contact=self._contact_mode,
+            damping=m.has_damping)
+        return elements, [launch(
             kernel, dim=m.node_count,
             inputs=[m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, wp.vec3(*m.gravity.tolist()), float(m.alpha),
                     c.load_offsets, c.load_force, c.load_amplitude, c.amp_kind, c.amp_params, c.table_t, c.table_v,
                     s.clock, s.f_int, s.f_damp, s.u, s.v_half, s.w_ext, s.w_damp, s.f_contact, s.w_contact],
-            outputs=[s.a, s.f_ext_n, s.f_damp_n, s.energy], device=m.device, record_cmd=True))
-        return cmds
+            outputs=[s.a, s.f_ext_n, s.f_damp_n, s.energy])]
 
     def step(self, energy: bool = False) -> None:
         """Advance the state by one increment Δt_{n+1} (the clock's); ``energy`` also fills state.energy at t_n."""
-        elements, integrate = self._steps[energy][:-1], self._steps[energy][-1]
+        elements, update = self._steps[energy]
         if energy:
             self.state.energy.zero_()
         # internal force f_int(u_n) and damping force (β K v_{n−½}, bulk viscosity, viscous hourglass)
@@ -114,7 +138,8 @@ class ExplicitSolver:
             self.contact.penalty_force(energy)
         # external force f_ext(t_n), E2 → a_n, E3 → v_{n+½}, E4 → u_{n+1}, prescribed dofs; with kinematic
         # contact this is the predictor a*, v*, u* (DESIGN §1.8 step 1)
-        integrate.launch()
+        for cmd in update:
+            cmd.launch()
         if self._contact_mode == CONTACT_KINEMATIC:
             # search, iterated normal correction, friction, corrector (DESIGN §1.8 steps 2–5)
             self.contact.correct(energy)
