@@ -28,6 +28,9 @@ STAT_STALE = wp.constant(2)  # largest crack-node displacement since the last ca
 STAT_NORMAL_FORCE = wp.constant(3)  # Σ λ [N]
 STAT_FRICTION_FORCE = wp.constant(4)  # Σ |f_T| [N]
 STAT_RESIDUAL = wp.constant(5)  # largest residual penetration this iteration [m]
+STAT_STEP_SLOTS = 6  # the slots above are reset every increment; the ones below only by the host (captured runs)
+STAT_STALE_RUN = wp.constant(6)  # largest STAT_STALE over a captured run of increments [m]
+STAT_RESIDUAL_RUN = wp.constant(7)  # largest residual penetration over a captured run [m]
 STAT_SLOTS = 8
 
 ISTAT_ACTIVE = wp.constant(0)  # constraints with δ > 0 or λ > 0
@@ -36,6 +39,8 @@ ISTAT_PAIRED = wp.constant(2)  # slaves with at least one candidate face
 ISTAT_REBUILD = wp.constant(3)  # the one-launch increment stopped: the candidates are stale (see contact_increment)
 ISTAT_ITERATIONS = wp.constant(4)  # normal passes the one-launch increment used
 ISTAT_NONCONVERGED = wp.constant(5)  # 1: the one-launch increment stopped at the iteration cap
+ISTAT_STEP_SLOTS = 6
+ISTAT_NONCONVERGED_RUN = wp.constant(6)  # increments of a captured run that stopped at the iteration cap
 ISTAT_SLOTS = 8
 
 
@@ -664,16 +669,18 @@ def apply_node(i: int, g: ContactNodes, energy_on: int):
 
 @wp.func
 def reset_stats(g: ContactNodes, i: int):
-    if i < STAT_SLOTS:
+    """Zero the per-increment statistics (not the captured-run ones)."""
+    if i < STAT_STEP_SLOTS:
         g.stats[i] = 0.0
-    if i < ISTAT_SLOTS:
+    if i < ISTAT_STEP_SLOTS:
         g.istats[i] = 0
 
 
 # --- one launch per phase (the device path: each pass is a parallel launch over the constraints) -------------------
 @wp.kernel
 def reset_contact_stats(g: ContactNodes):
-    """Zero the statistics of one phase (one launch instead of two memsets); dim = max(STAT_SLOTS, ISTAT_SLOTS)."""
+    """Zero the statistics of one phase (one launch instead of two memsets); dim = max(STAT_STEP_SLOTS,
+    ISTAT_STEP_SLOTS)."""
     reset_stats(g, wp.tid())
 
 
@@ -742,12 +749,18 @@ def contact_increment(
     max_iterations: int,
     friction_passes: int,
     energy_on: int,
+    captured: int,
 ):
     """DESIGN §1.8 steps 2–5 in one launch (dim = 1): the same per-constraint functions, passes and convergence
     test as the launch-per-phase path, in the same order. Stops after the projection with ISTAT_REBUILD set when a
     crack node has moved more than half the search skin since the candidate build (the caller rebuilds the hash
-    grid and launches again). Leaves the passes used in ISTAT_ITERATIONS and 1 in ISTAT_NONCONVERGED at the cap."""
-    for i in range(wp.max(STAT_SLOTS, ISTAT_SLOTS)):
+    grid and launches again). Leaves the passes used in ISTAT_ITERATIONS and 1 in ISTAT_NONCONVERGED at the cap.
+
+    ``captured`` = 1 (a run of increments replayed from a graph, no host between them): past half the skin the
+    increment goes on with the candidates it has — complete until a node has moved a full skin, the margin the
+    rebuild rule keeps — and the run's largest displacement, largest residual and non-converged increments are
+    kept in the *_RUN slots for the host to act on after the run."""
+    for i in range(wp.max(STAT_STEP_SLOTS, ISTAT_STEP_SLOTS)):
         reset_stats(g, i)
     n_dirs = dirs.shape[0]
     for k in range(n_dirs):
@@ -757,7 +770,9 @@ def contact_increment(
                 update_face_centre(d, f, g)
         for s in range(d.count):
             predict_slave(d, s, g)
-    if g.stats[STAT_STALE] > half_skin:
+    if captured != 0:
+        g.stats[STAT_STALE_RUN] = wp.max(g.stats[STAT_STALE_RUN], g.stats[STAT_STALE])
+    elif g.stats[STAT_STALE] > half_skin:
         g.istats[ISTAT_REBUILD] = 1
         return
     for k in range(n_dirs):
@@ -790,6 +805,9 @@ def contact_increment(
         iterations = it + 1
     g.istats[ISTAT_ITERATIONS] = iterations
     g.istats[ISTAT_NONCONVERGED] = 1 - converged
+    if captured != 0:
+        g.istats[ISTAT_NONCONVERGED_RUN] = g.istats[ISTAT_NONCONVERGED_RUN] + 1 - converged
+        g.stats[STAT_RESIDUAL_RUN] = wp.max(g.stats[STAT_RESIDUAL_RUN], g.stats[STAT_RESIDUAL])
     for p in range(friction_passes):
         for k in range(n_dirs):
             d = dirs[k]

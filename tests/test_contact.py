@@ -299,3 +299,42 @@ def test_fused_increment_equals_launch_per_phase():
     for key in ("contact_dissipated_J", "friction_dissipated_J"):
         assert fused.energy[key][-1] == pytest.approx(launched.energy[key][-1], rel=1e-3, abs=1e-12)
     assert fused.max_penetration < GAP_TOL * 0.0025 and launched.max_penetration < GAP_TOL * 0.0025
+
+
+def sliding_layers():
+    """A 10 mm layer sliding at 20 m/s over another along a crack of 20 × 2 faces of 10 mm: the candidate search
+    goes stale (half the skin) every ~0.15 ms, so captured runs must rebuild between them."""
+    mesh = box_mesh(0.2, 0.02, [Layer(0.01, 1, "lower", STEEL), Layer(0.01, 1, "upper", STEEL)], 20, 2)
+    mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=0.01), allow_separation=True)
+    b = mesh.to_builder(element="hex8r")
+    upper = np.union1d(np.flatnonzero(mesh.points[:, 2] > 0.01 - 1e-12), crack.plus_nodes)
+    b.add_node_set("top", np.flatnonzero(mesh.points[:, 2] > 0.02 - 1e-12))
+    b.set_initial_velocity((20.0, 0.0, -0.5), nodes=upper)
+    b.add_crack_contact(crack, mu=0.1)
+    return b.finalize("cpu")
+
+
+@pytest.mark.parametrize("case", ["stop", "sliding"])
+def test_captured_contact_increments_equal_stepping(case):
+    """Kinematic contact in captured runs of increments (the one-launch form, no host in between; candidates
+    rebuilt between runs when due) gives the same run as stepping one by one."""
+    build, t_end, hist = {"stop": (delaminated_cantilever_over_a_stop, 4e-4, ["tip"]),
+                          "sliding": (sliding_layers, 2e-3, ["top"])}[case]
+    runs = {}
+    for graphs in (True, False):
+        sim = wc.Simulation(build(), history_sets=hist, history_interval=5e-6, energy_interval=2e-5,
+                            graphs=graphs, progress=False)
+        result = sim.run(t_end=t_end)
+        runs[graphs] = (result, sim.state.u.numpy().copy(), sim.solver.contact.rebuilds)
+        assert bool(sim.solver._graphs) == graphs
+    (rg, ug, bg), (rs, us, bs) = runs[True], runs[False]
+    assert rs.contact["active"].max() > 0
+    if case == "sliding":
+        assert bs > 5 and bg > 5
+    assert np.abs(ug - us).max() <= 1e-6 * np.abs(us).max()
+    np.testing.assert_allclose(rg.history[hist[0]]["u"], rs.history[hist[0]]["u"], rtol=0,
+                               atol=1e-6 * np.abs(us).max())
+    np.testing.assert_array_equal(rg.contact["active"], rs.contact["active"])
+    assert rg.max_penetration == pytest.approx(rs.max_penetration, rel=1e-3, abs=1e-15)
+    assert rg.contact_stats["nonconverged"] == rs.contact_stats["nonconverged"]
+    assert rg.energy_balance_error == pytest.approx(rs.energy_balance_error, rel=1e-3, abs=1e-9)

@@ -241,3 +241,24 @@ def test_split_nodal_update_equals_general_update(damped, contact):
         total = general[key].sum()
         assert abs(split[key].sum() - total) <= 1e-5 * abs(general["w_ext"].sum()), key
     assert general["w_ext"].sum() > 0
+
+
+def test_captured_plain_steps_equal_stepping(tmp_path):
+    """Plain steps replayed from captured graphs (DESIGN §2.4) give the same run, bit for bit: displacements,
+    history, energy rows and a checkpoint taken between graphs."""
+    runs = {}
+    for graphs in (True, False):
+        out = tmp_path / f"graphs_{graphs}"
+        sim = wc.Simulation(split_update_model(True, None), output_dir=str(out), graphs=graphs, history_sets=["tip"],
+                            history_interval=2e-6, energy_interval=1e-5, checkpoint_interval=2.1e-5,
+                            progress=False)
+        result = sim.run(steps=700)
+        runs[graphs] = (result, sim.state.u.numpy().copy(), (out / "energy.csv").read_text(),
+                        np.load(out / "checkpoint.npz")["u"])
+        assert bool(sim.solver._graphs) == graphs
+    (rg, ug, eg, cg), (rs, us, es, cs) = runs[True], runs[False]
+    np.testing.assert_array_equal(ug, us)
+    np.testing.assert_array_equal(rg.history["tip"]["u"], rs.history["tip"]["u"])
+    np.testing.assert_array_equal(rg.history["tip"]["t"], rs.history["tip"]["t"])
+    np.testing.assert_array_equal(cg, cs)
+    assert eg == es and rg.time == rs.time

@@ -275,6 +275,8 @@ class ContactSystem:
         self._max_residual_relative = 0.0
         self._last = {}
         self._unread = False  # the fused path leaves its results in stats/istats until they are asked for
+        self._capturing = False  # set by the solver while it records a graph of increments
+        self._overrun_warned = False
         self.sum_stats = wp.zeros(kc.STAT_SLOTS, dtype=wp.float32, device=d)
         self._stale = True
         self.fused = model.device.is_cpu if fused is None else bool(fused)
@@ -377,7 +379,7 @@ class ContactSystem:
         self._tolerance = min(dr.settings.tolerance for dr in self.directions)
         self._max_iterations = max(dr.settings.max_iterations for dr in self.directions)
         self._skin = min(dr.skin for dr in self.directions)
-        self._reset = cmd(kc.reset_contact_stats, max(kc.STAT_SLOTS, kc.ISTAT_SLOTS), [g])
+        self._reset = cmd(kc.reset_contact_stats, max(kc.STAT_STEP_SLOTS, kc.ISTAT_STEP_SLOTS), [g])
         self._reset_residual = cmd(kc.reset_contact_residual, 1, [g])
         self._predict_cmds, self._normal_cmds, self._friction_cmds, self._penalty_cmds = [], [], [], []
         self._partition_cmds = []
@@ -402,9 +404,10 @@ class ContactSystem:
         self._accumulate_n = cmd(kc.accumulate_contact_force, nodes, [g, 0])
         self._accumulate_t = cmd(kc.accumulate_contact_force, nodes, [g, 1])
         self._apply_cmds = [cmd(kc.apply_contact_correction, nodes, [g, energy]) for energy in (0, 1)]
-        self._fused_cmds = [cmd(kc.contact_increment, 1,
-                                [self.device_directions, g, 0.5 * self._skin, self._tolerance, self._max_iterations,
-                                 self._friction_passes, energy]) for energy in (0, 1)] if self.directions else []
+        self._fused_cmds = {(energy, captured): cmd(
+            kc.contact_increment, 1, [self.device_directions, g, 0.5 * self._skin, self._tolerance,
+                                      self._max_iterations, self._friction_passes, energy, captured])
+            for energy in (0, 1) for captured in (0, 1)} if self.directions else {}
 
     def _predict(self):
         self._reset.launch()
@@ -471,9 +474,12 @@ class ContactSystem:
 
     def _correct_fused(self, energy: bool) -> None:
         """The same increment as one launch (``contact_increment``), relaunched once after a candidate rebuild."""
+        if self._capturing:  # no host in between: statistics are read after the captured run (end_captured)
+            self._fused_cmds[int(energy), 1].launch()
+            return
         if self._stale:
             self.rebuild(self.state.u)
-        cmd = self._fused_cmds[int(energy)]
+        cmd = self._fused_cmds[int(energy), 0]
         cmd.launch()
         stats, istats = self._read_stats()
         if istats[kc.ISTAT_REBUILD]:
@@ -485,6 +491,48 @@ class ContactSystem:
             self.nonconverged += 1
             log.warning("kinematic contact did not converge in %d iterations: residual %.3g of the element size",
                         self._max_iterations, float(stats[kc.STAT_MAX_GAP]))
+
+    # --- captured runs of increments (DESIGN §2.4) -----------------------------------------------------------
+    @property
+    def capturable(self) -> bool:
+        """Whether increments can be replayed from a graph: the one-launch kinematic increment needs no host."""
+        return self.fused and self.method == "kinematic" and bool(self.directions)
+
+    def begin_captured(self) -> None:
+        """Before a captured run is recorded or replayed: fresh candidates if due, zeroed run statistics."""
+        if self._stale:
+            self.rebuild(self.state.u)
+        stats, istats = self._read_stats()
+        if self._views is not None:
+            stats[kc.STAT_STALE_RUN] = stats[kc.STAT_RESIDUAL_RUN] = 0.0
+            istats[kc.ISTAT_NONCONVERGED_RUN] = 0
+        else:
+            st, ist = stats.copy(), istats.copy()
+            st[kc.STAT_STALE_RUN] = st[kc.STAT_RESIDUAL_RUN] = 0.0
+            ist[kc.ISTAT_NONCONVERGED_RUN] = 0
+            self.stats.assign(st)
+            self.istats.assign(ist)
+
+    def end_captured(self) -> float:
+        """After a captured run: count its non-converged increments, rebuild the candidates if the run went past
+        half the skin, and warn if it went past the full skin (pairs may have been missed). Returns the run's
+        largest residual penetration [m]."""
+        stats, istats = self._read_stats()
+        self._unread = True
+        missed = int(istats[kc.ISTAT_NONCONVERGED_RUN])
+        if missed:
+            self.nonconverged += missed
+            log.warning("kinematic contact did not converge in %d iterations in %d increment(s) of a captured run",
+                        self._max_iterations, missed)
+        stale = float(stats[kc.STAT_STALE_RUN])
+        if stale > self._skin and not self._overrun_warned:
+            self._overrun_warned = True
+            log.warning("contact: a crack node moved %.3g m (more than the search skin %.3g m) inside a captured "
+                        "run of increments; candidate faces may have been missed there. Run with graphs=False or a "
+                        "larger ContactSettings.skin for motions this fast.", stale, self._skin)
+        if stale > 0.5 * self._skin:
+            self.rebuild(self.state.u)
+        return float(stats[kc.STAT_RESIDUAL_RUN])
 
     # --- penalty -------------------------------------------------------------------------------------------
     def penalty_force(self, energy: bool) -> None:

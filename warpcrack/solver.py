@@ -41,6 +41,9 @@ class TimeStepError(ValueError):
     """A requested Δt above the stable limit (refused unless forced)."""
 
 
+GRAPH_MAX_STEPS = 64  # longest captured run of plain steps; a run of k steps replays graphs of the powers of 2 in k
+
+
 class ExplicitSolver:
     """One explicit increment on a fixed model and state (DESIGN §1.2, §2.3).
 
@@ -63,6 +66,7 @@ class ExplicitSolver:
             self._contact_mode = CONTACT_PENALTY if self.contact.method == "penalty" else CONTACT_KINEMATIC
         self._steps = {False: self._record(energy=False), True: self._record(energy=True)}
         self._advance = wp.launch(advance_clock, dim=1, inputs=[state.clock], device=model.device, record_cmd=True)
+        self._graphs = {}  # steps → captured graph of that many plain steps
 
     def _element_launches(self, energy: bool) -> list:
         m, s = self.model, self.state
@@ -148,6 +152,54 @@ class ExplicitSolver:
         """t_{n+1} = t_n + Δt_{n+1} on the device (after outputs of step n were sampled)."""
         self._advance.launch()
 
+    # --- graphs of plain steps (DESIGN §2.4) ------------------------------------------------------------------
+    @property
+    def capturable(self) -> bool:
+        """Whether plain steps (no energy, no outputs) can run as a captured graph: they need no host decision.
+        Kinematic contact can, in its one-launch form (``ContactSystem.capturable``); penalty contact and the
+        launch-per-phase contact read statistics back on the host every increment."""
+        return self.contact is None or self.contact.capturable
+
+    def run_plain(self, steps: int) -> float:
+        """``steps`` × (step without energy, advance the clock), replayed from captured graphs of 2^k steps.
+
+        Warp captures a CUDA graph on a GPU and an operation stream replayed in C++ on the CPU; either way the
+        launches of the steps between two outputs cost no Python. Results are those of stepping one by one.
+        Returns the largest residual contact penetration of these steps [m] (0 without contact).
+        """
+        if not self.capturable:
+            raise RuntimeError("run_plain: this model's contact cannot run captured steps (see capturable).")
+        residual = 0.0
+        size = GRAPH_MAX_STEPS
+        while steps > 0:
+            while size > steps:
+                size //= 2
+            if self.contact is not None:
+                self.contact.begin_captured()
+            wp.capture_launch(self._graph(size))
+            if self.contact is not None:
+                residual = max(residual, self.contact.end_captured())
+            steps -= size
+        return residual
+
+    def _graph(self, size: int):
+        graph = self._graphs.get(size)
+        if graph is None:
+            device = self.model.device
+            if self.contact is not None:
+                self.contact._capturing = True
+            wp.capture_begin(device=device)
+            try:
+                for _ in range(size):
+                    self.step(energy=False)
+                    self.advance_clock()
+            finally:
+                graph = wp.capture_end(device=device)
+                if self.contact is not None:
+                    self.contact._capturing = False
+            self._graphs[size] = graph
+        return graph
+
 
 def internal_force(model: Model, u, v=None) -> tuple[np.ndarray, np.ndarray]:
     """f_int(u) and the damping force f_damp(v) [N] from the element kernels alone, shapes (node_count, 3).
@@ -223,6 +275,9 @@ class Simulation:
             also writes one when it ends.
         restart: Continue from ``output_dir/checkpoint.npz``: the state, the clock and the energy bookkeeping are
             restored and the output files continue from the checkpoint time without gaps or duplicates.
+        graphs: Run the plain steps between two outputs, checks or checkpoints from captured graphs (CUDA graphs
+            on a GPU, Warp's operation-stream replay on the CPU; DESIGN §2.4) where the model allows it (no
+            contact, or kinematic contact in its one-launch form). False steps one by one.
     """
 
     def __init__(self, model: Model, *, dt: float | None = None, safety: float = 0.9, force_dt: bool = False,
@@ -230,7 +285,8 @@ class Simulation:
                  per_node: bool = False, field_interval: float | None = None, crack_points=None,
                  energy_interval: float | None = None, check_interval: int = 20,
                  energy_tolerance: float | None = 0.05, explode_factor: float = 10.0, progress: bool | None = None,
-                 control=None, checkpoint_interval: float | None = None, restart: bool = False):
+                 control=None, checkpoint_interval: float | None = None, restart: bool = False,
+                 graphs: bool = True):
         if not (0.0 < safety <= 1.0):
             raise TimeStepError(f"safety = {safety!r} must be in (0, 1].")
         self.model = model
@@ -263,6 +319,7 @@ class Simulation:
         self._clock_host = np.zeros(4)
         self._set_clock(dt_prev=0.0, dt_next=self.dt)
         self.checkpoint_interval = checkpoint_interval
+        self.graphs = bool(graphs)
         self.max_residual_penetration = 0.0
         checkpoint = None
         if restart:
@@ -334,9 +391,30 @@ class Simulation:
         t0 = time.perf_counter()
         last_bar = t0
         bar_done = 0
+        graphs = self.graphs and self.solver.capturable
+        periods = [energy_every, self.check_interval, hist_every] + ([field_every] if field_every else [])
+        done = 0
         try:
-            for _ in range(steps):
+            while done < steps:
                 n = self.step_count
+                if graphs:
+                    # plain steps up to the next one with energy, a check, an output or a checkpoint after it
+                    nxt = min([-(-n // p) * p for p in periods] + ([-(-(n + 1) // ckpt_every) * ckpt_every - 1]
+                                                                   if ckpt_every else []))
+                    k = min(nxt - n, steps - done)
+                    if k >= 2:
+                        self.max_residual_penetration = max(self.max_residual_penetration, self.solver.run_plain(k))
+                        self.step_count += k
+                        for _ in range(k):
+                            self.time += self.dt
+                        done += k
+                        if bar is not None and (self.step_count - bar_done >= 1000 or
+                                                time.perf_counter() - last_bar > 0.5):
+                            bar.update(self.step_count - bar_done)
+                            bar_done = self.step_count
+                            last_bar = time.perf_counter()
+                        continue
+                done += 1
                 want_energy = n % energy_every == 0
                 check = want_energy or n % self.check_interval == 0
                 self.solver.step(energy=check)
