@@ -57,7 +57,27 @@ def beam(kind="hex8r", n=(100, 10, 10), material=STEEL, damping=None, orientatio
 
 
 def quiet(model, **kw):
+    """No outputs, no energy, no checks (one history sample at the start unless given): the bare time loop."""
+    kw.setdefault("history_interval", 1e9)
     return wc.Simulation(model, progress=False, energy_interval=1e9, check_interval=10**9, **kw)
+
+
+def general_hex8r(model, keep_parallelepiped=False):
+    """Put every hex8R block of a finalized model back on the general path (per-node b_I and γ_Iα), or — with
+    ``keep_parallelepiped`` — on the parallelepiped path without the axis-aligned one. Before the Simulation."""
+    from warpcrack import elements as el
+
+    for blk in model.blocks:
+        if blk.kind != "hex8r" or not blk.parallelepiped:
+            continue
+        if keep_parallelepiped:
+            blk.axis_aligned = False
+            continue
+        first = np.unique(blk.elem_shape, return_index=True)[1]
+        _, grad = el.hex8_volume_and_mean_gradient(model.coords[blk.connectivity[first]])
+        blk.device_arrays["shape_b"] = wp.array(grad.astype(np.float32), dtype=wp.vec3, device=model.device)
+        blk.parallelepiped = blk.axis_aligned = False
+    return model
 
 
 def main(argv=None):
@@ -83,6 +103,13 @@ def main(argv=None):
     # isotropic path vs a general 6×6 D (the same material, rotated by an arbitrary orientation)
     ortho = wc.Orthotropic(STEEL.E, STEEL.E, STEEL.E, 0.3, 0.3, 0.3, STEEL.E / 2.6, STEEL.E / 2.6, STEEL.E / 2.6,
                            STEEL.rho, name="steel-as-orthotropic")
+    row("hex8R butterfly for parallelepipeds (vs b_I, γ_Iα)", t_plain, per_step(quiet(general_hex8r(beam())), n),
+        "axis-aligned box vs the general path")
+    row("hex8R axis-aligned boxes (vs any parallelepiped)", t_plain,
+        per_step(quiet(general_hex8r(beam(), keep_parallelepiped=True)), n))
+    split_off = quiet(base)
+    split_off.solver._steps[False] = (split_off.solver._steps[False][0], split_off.solver._general_update(False))
+    row("split nodal update (vs the general per-node update)", t_plain, per_step(split_off, n))
     row("isotropic path (λ, μ) vs full 6×6 D", t_plain,
         per_step(quiet(beam(material=ortho, orientation=orientation_matrix((1, 1, 0), (0, 0, 1)))), n))
     # one stored shape vs every element its own (hex8i: the 24×24 K_e per shape)
@@ -92,9 +119,10 @@ def main(argv=None):
     # outputs only on sampling steps: a history sample every step vs every 50
     row("outputs only on sampling steps (every 50 vs every step)",
         per_step(quiet(base, history_sets=["tip"], history_interval=50 * 0.9 * base.stable_dt), n),
-        per_step(quiet(base, history_sets=["tip"]), n))
-    row("energy/guard only every 20 steps (vs every step)", per_step(wc.Simulation(base, progress=False), n),
-        per_step(wc.Simulation(base, progress=False, check_interval=1), n))
+        per_step(quiet(base, history_sets=["tip"], history_interval=None), n))
+    row("energy/guard only every 20 steps (vs every step)",
+        per_step(wc.Simulation(base, progress=False, history_interval=1e9, energy_interval=1e9), n),
+        per_step(wc.Simulation(base, progress=False, history_interval=1e9, energy_interval=1e9, check_interval=1), n))
     # recorded launches vs plain wp.launch: the per-launch Python cost, on a one-thread kernel
     from warpcrack.kernels.integrate import advance_clock
 
@@ -111,6 +139,12 @@ def main(argv=None):
     t_plain_launch = (time.perf_counter() - t0) / reps
     row("recorded launch vs plain wp.launch (one kernel)", t_rec, t_plain_launch,
         f"a step is {sum(map(len, quiet(base).solver._steps[False])) + 1} launches")
+    # captured graphs of the steps between outputs, on a small scene where launches matter
+    small = beam(n=(60, 4, 2))
+    every = 50 * 0.9 * small.stable_dt
+    row("captured graphs between outputs (vs stepping)", per_step(quiet(small, history_interval=every), 3000),
+        per_step(quiet(small, history_interval=every, graphs=False), 3000),
+        f"hex8r {small.element_count} elements, history every 50 steps")
     # contact: friction pass at μ = 0 skipped; HashGrid rebuild only past half the skin
     import contact_overhead as co
 
@@ -126,19 +160,29 @@ def main(argv=None):
     s = sims[0]
     contact = s.solver.contact
     t_default = per_step(s, 1000)
-    original = contact.pair
+    stepping = quiet(m0, graphs=False)
+    stepping.run(t_end=1.5e-4)
+    t_stepping = per_step(stepping, 1000)
+    c = stepping.solver.contact
+    c.fused = False
+    row("contact increment in one launch (vs a launch per phase)", t_stepping, per_step(stepping, 1000),
+        "sandwich, 20 % crack, both stepping one by one")
+    c.fused = True
+    original = c.correct
 
-    def always_rebuild():
-        contact._stale = True
-        return original()
+    def always_rebuild(energy):
+        c._stale = True
+        original(energy)
 
-    contact.pair = always_rebuild
-    t_rebuild = per_step(s, 1000)
-    contact.pair = original
-    row("HashGrid rebuild only past half the skin (vs every step)", t_default, t_rebuild)
+    c.correct = always_rebuild
+    t_rebuild = per_step(stepping, 1000)
+    c.correct = original
+    row("HashGrid rebuild only past half the skin (vs every step)", t_stepping, t_rebuild)
+    row("captured graphs with contact (vs stepping)", t_default, t_stepping, "sandwich, 20 % crack")
     m_nc, _ = co.build(0.2, False, 80, 2, 0.0, "cpu")
     row("no contact kernels without contact (crack, contact off vs on)", per_step(quiet(m_nc), 1000), t_default)
-    print("not measured: CUDA graph capture of the steps between outputs (no GPU here; not implemented yet)")
+    print("CPU only here: on CUDA the graphs are CUDA graphs (benchmarks/gpu_check.sh); FMA contraction "
+          "(-ffp-contract=fast, a module option) is not switchable at run time: measured once, see kernels/__init__.py")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"rows": rows, "model": {"elements": base.element_count, "device": "cpu"}}, fh, indent=2)

@@ -56,33 +56,20 @@ def step_factors(clock: wp.array(dtype=wp.float64)) -> wp.vec2:
 
 
 @wp.func
-def inverse_mass(node: int, mass: wp.array(dtype=wp.float32), bc_mask: wp.array(dtype=wp.int32)) -> wp.vec3:
-    """1/m per dof of a node, 0 on prescribed dofs (they do not yield to contact)."""
-    inv = wp.float32(1.0) / mass[node]
-    mask = bc_mask[node]
-    out = wp.vec3(inv, inv, inv)
-    for k in range(3):
-        if (mask >> k) & 1:
-            out[k] = 0.0
-    return out
-
-
-@wp.func
-def directional_inverse_mass(node: int, e: wp.vec3, mass: wp.array(dtype=wp.float32),
-                             bc_mask: wp.array(dtype=wp.int32)) -> wp.float32:
-    """eᵀ M⁻¹ e of one node for a unit direction e."""
-    inv = inverse_mass(node, mass, bc_mask)
+def directional_inverse_mass(node: int, e: wp.vec3, inv_mass: wp.array(dtype=wp.vec3)) -> wp.float32:
+    """eᵀ M⁻¹ e of one node for a unit direction e (``inv_mass``: 1/m per dof, 0 on prescribed dofs)."""
+    inv = inv_mass[node]
     return e[0] * e[0] * inv[0] + e[1] * e[1] * inv[1] + e[2] * e[2] * inv[2]
 
 
 @wp.func
-def constraint_inverse_mass(node: int, face: wp.vec4i, w: wp.vec4, e: wp.vec3, mass: wp.array(dtype=wp.float32),
-                            bc_mask: wp.array(dtype=wp.int32)) -> wp.float32:
+def constraint_inverse_mass(node: int, face: wp.vec4i, w: wp.vec4, e: wp.vec3,
+                            inv_mass: wp.array(dtype=wp.vec3)) -> wp.float32:
     """w = eᵀ(M_s⁻¹ + Σ_k N_k² M_k⁻¹)e: the inverse effective mass of a slave–face constraint along e."""
-    w_eff = directional_inverse_mass(node, e, mass, bc_mask)
+    w_eff = directional_inverse_mass(node, e, inv_mass)
     for k in range(4):
         if face[k] >= 0:
-            w_eff += w[k] * w[k] * directional_inverse_mass(face[k], e, mass, bc_mask)
+            w_eff += w[k] * w[k] * directional_inverse_mass(face[k], e, inv_mass)
     return w_eff
 
 
@@ -357,7 +344,7 @@ class ContactNodes:
 
     x0: wp.array(dtype=wp.vec3)
     mass: wp.array(dtype=wp.float32)
-    bc_mask: wp.array(dtype=wp.int32)
+    inv_mass: wp.array(dtype=wp.vec3)  # 1/m per dof, 0 on prescribed dofs (they do not yield to contact)
     clock: wp.array(dtype=wp.float64)
     u: wp.array(dtype=wp.vec3)
     v_half: wp.array(dtype=wp.vec3)
@@ -451,7 +438,7 @@ def predict_face_slave(d: ContactDirection, s: int, g: ContactNodes):
     d.c_weight[s] = best_w
     d.c_normal[s] = best_n
     d.c_gap[s] = allowed  # the allowance is kept here; the passes measure the gap afresh
-    d.c_w[s] = constraint_inverse_mass(node, best_face, best_w, best_n, g.mass, g.bc_mask)
+    d.c_w[s] = constraint_inverse_mass(node, best_face, best_w, best_n, g.inv_mass)
     if delta > 0.0:
         wp.atomic_add(g.istats, ISTAT_ACTIVE, 1)
         wp.atomic_max(g.stats, STAT_MAX_PENETRATION, delta)
@@ -489,7 +476,7 @@ def predict_plane_slave(d: ContactDirection, s: int, g: ContactNodes):
     allowed = overclosure_allowance(s, offset, d.tolerance_length, d.overclosure_steps, g.clock, d.overclosure)
     delta = delta - allowed
     d.c_gap[s] = allowed - offset
-    d.c_w[s] = directional_inverse_mass(node, n, g.mass, g.bc_mask)
+    d.c_w[s] = directional_inverse_mass(node, n, g.inv_mass)
     wp.atomic_add(g.istats, ISTAT_PAIRED, 1)
     if delta > 0.0:
         wp.atomic_add(g.istats, ISTAT_ACTIVE, 1)
@@ -538,7 +525,7 @@ def constraint_partition(d: ContactDirection, m: ContactDirection, s: int) -> wp
 @wp.func
 def corrected_displacement(node: int, g: ContactNodes, tau: wp.float32) -> wp.vec3:
     """u_{n+1} = u*_{n+1} + τ f_c / m (E10 with E3–E4)."""
-    return g.u[node] + tau * wp.cw_mul(inverse_mass(node, g.mass, g.bc_mask), g.force_n[node])
+    return g.u[node] + tau * wp.cw_mul(g.inv_mass[node], g.force_n[node])
 
 
 @wp.func
@@ -593,19 +580,19 @@ def friction_pass_slave(d: ContactDirection, m: ContactDirection, s: int, g: Con
     node = d.slaves[s]
     w = d.c_weight[s]
     n = d.c_normal[s]
-    v_s = g.v_half[node] + h * wp.cw_mul(inverse_mass(node, g.mass, g.bc_mask), g.force_n[node] + g.force_t[node])
+    v_s = g.v_half[node] + h * wp.cw_mul(g.inv_mass[node], g.force_n[node] + g.force_t[node])
     v_m = wp.vec3(0.0)
     for k in range(4):
         if face[k] >= 0:
             j = face[k]
-            v_m += w[k] * (g.v_half[j] + h * wp.cw_mul(inverse_mass(j, g.mass, g.bc_mask), g.force_n[j] + g.force_t[j]))
+            v_m += w[k] * (g.v_half[j] + h * wp.cw_mul(g.inv_mass[j], g.force_n[j] + g.force_t[j]))
     v_rel = v_s - v_m
     v_t = v_rel - wp.dot(v_rel, n) * n
     speed = wp.length(v_t)
     f_new = f_old
     if speed > 0.0:
         e = v_t / speed
-        w_t = constraint_inverse_mass(node, face, w, e, g.mass, g.bc_mask)
+        w_t = constraint_inverse_mass(node, face, w, e, g.inv_mass)
         if w_t > 0.0:
             share = constraint_partition(d, m, s)
             f_new = f_old - (share * speed / (h * w_t)) * e
@@ -639,7 +626,7 @@ def apply_node(i: int, g: ContactNodes, energy_on: int):
         return  # nothing to correct, and the work terms would add zeros
     g.force_n[i] = wp.vec3(0.0)
     g.force_t[i] = wp.vec3(0.0)
-    inv_m = inverse_mass(i, g.mass, g.bc_mask)
+    inv_m = g.inv_mass[i]
     h = step_factors(g.clock)[0]
     dt_next = wp.float32(g.clock[CLOCK_DT_NEXT])
     dt_prev = wp.float32(g.clock[CLOCK_DT_PREV])

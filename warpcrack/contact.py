@@ -281,8 +281,11 @@ class ContactSystem:
         self._stale = True
         self.fused = model.device.is_cpu if fused is None else bool(fused)
         g = kc.ContactNodes()
-        for name in ("x0", "mass", "bc_mask"):
-            setattr(g, name, getattr(model, name))
+        g.x0, g.mass = model.x0, model.mass
+        prescribed = (model.bc_mask.numpy()[:, None] >> np.arange(3)) & 1
+        inv_mass = np.where(prescribed != 0, 0.0, 1.0 / model.mass_host[:, None])
+        self.inv_mass = wp.array(inv_mass.astype(np.float32), dtype=wp.vec3, device=d)
+        g.inv_mass = self.inv_mass
         for name in ("clock", "u", "v_half", "a", "f_ext_n", "f_damp_n", "w_ext", "w_damp", "w_contact",
                      "w_friction", "energy"):
             setattr(g, name, getattr(state, name))

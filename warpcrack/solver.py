@@ -119,15 +119,20 @@ class ExplicitSolver:
                 inputs=[m.mass, float(m.alpha), s.clock, s.f_int, s.f_damp, s.u, s.v_half, s.w_damp, s.f_contact,
                         s.w_contact, s.a, s.f_damp_n]))
             return elements, update
+        return elements, self._general_update(energy)
+
+    def _general_update(self, energy: bool) -> list:
+        """The nodal update that does everything per node (loads, prescribed motion, gravity, energy terms)."""
+        m, s, c = self.model, self.state, self.control
         kernel = integrate_central_difference_kernel(
-            energy=energy, alpha_damping=alpha_on, gravity=gravity_on, contact=self._contact_mode,
-            damping=m.has_damping)
-        return elements, [launch(
+            energy=energy, alpha_damping=m.alpha > 0.0, gravity=bool(np.any(m.gravity != 0.0)),
+            contact=self._contact_mode, damping=m.has_damping)
+        return [wp.launch(
             kernel, dim=m.node_count,
             inputs=[m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, wp.vec3(*m.gravity.tolist()), float(m.alpha),
                     c.load_offsets, c.load_force, c.load_amplitude, c.amp_kind, c.amp_params, c.table_t, c.table_v,
                     s.clock, s.f_int, s.f_damp, s.u, s.v_half, s.w_ext, s.w_damp, s.f_contact, s.w_contact],
-            outputs=[s.a, s.f_ext_n, s.f_damp_n, s.energy])]
+            outputs=[s.a, s.f_ext_n, s.f_damp_n, s.energy], device=m.device, record_cmd=True)]
 
     def step(self, energy: bool = False) -> None:
         """Advance the state by one increment Δt_{n+1} (the clock's); ``energy`` also fills state.energy at t_n."""
