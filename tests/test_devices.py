@@ -37,3 +37,21 @@ def test_cpu_and_cuda_histories_agree(contact):
             assert a.shape == b.shape
             assert np.abs(a - b).max() <= FLOAT32_TOL * np.abs(a).max(), (s, q)
     assert abs(cpu.energy_balance_error - gpu.energy_balance_error) < 1e-3
+
+
+@requires_cuda
+def test_cuda_graphs_and_one_launch_contact_agree_with_stepping():
+    """On cuda:0: the plain steps replayed from CUDA graphs, and the one-launch contact increment (captured too),
+    give the launch-per-phase, step-by-step run to float32 tolerance."""
+    runs = []
+    for fused, graphs in ((False, False), (True, True)):
+        scene = load_scene(HEADLINE).quick()
+        scene.data["time"]["end"] = 1e-3
+        built = build_scene(scene, device="cuda:0", contact="kinematic")
+        sim = wc.Simulation(built.model, history_sets=["sensor_tip"], history_interval=1e-5, energy_interval=1e-4,
+                            graphs=graphs)
+        sim.solver.contact.fused = fused
+        runs.append(sim.run(t_end=1e-3))
+        assert bool(sim.solver._graphs) == graphs
+    a, b = runs[0].history["sensor_tip"]["u"], runs[1].history["sensor_tip"]["u"]
+    assert np.abs(a - b).max() <= FLOAT32_TOL * np.abs(a).max()
