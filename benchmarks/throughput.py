@@ -24,8 +24,11 @@ along x 10× the height, width 2× the height); tet4 meshes have 6 tetrahedra pe
 Always included: the steel cantilever of ``examples/cantilever.py`` (L = 0.3 m, b = 0.02 m, h = 0.01 m, mesh
 60×4×2, 480 hexahedra or 2880 tetrahedra) and a 200×20×5 (20 000 element) hex8r beam on the same box.
 
-The fixed per-step cost (Python and Warp launch overhead, no real work) is measured on a 1-element model of each
-type and set against the per-step time of the cantilever mesh. A configuration whose estimated peak memory is
+Each configuration is also timed replayed from captured graphs (``ExplicitSolver.run_plain``: what
+``Simulation.run`` does between outputs; CUDA graphs on a GPU, Warp's operation-stream replay on the CPU), the
+"graph µs" column; element-updates/s and the ratio use the conservative one-by-one figure. The fixed per-step cost
+(Python and Warp launch overhead, no real work) is measured both ways on a 1-element model of each type and set
+against the per-step time of the cantilever mesh. A configuration whose estimated peak memory is
 above 8 GB (or 80 % of the available memory) is skipped with a note.
 
     python benchmarks/throughput.py                              # 1e3, 1e4, 1e5 elements, all types, cpu
@@ -273,6 +276,20 @@ def warp_runner(sim, device):
     return run
 
 
+def graph_runner(sim, device):
+    """The same steps replayed from captured graphs (``ExplicitSolver.run_plain``, as ``Simulation.run`` does
+    between outputs): no Python per launch."""
+    solver = sim.solver
+
+    def run(steps: int) -> float:
+        t0 = time.perf_counter()
+        solver.run_plain(steps)
+        wp.synchronize_device(device)
+        return time.perf_counter() - t0
+
+    return run
+
+
 def baseline_runner(base: ScipyCentralDifference):
     def run(steps: int) -> float:
         t0 = time.perf_counter()
@@ -296,12 +313,14 @@ def calibrated_best(run, target_s: float, cap_s: float) -> tuple[int, float]:
     return steps, min(run(steps) for _ in range(REPEATS))
 
 
-def step_overhead(kind: str, device, target_s: float) -> float:
-    """Wall time of one bare step on a 1-element model [s]: the fixed Python and launch cost per step."""
+def step_overhead(kind: str, device, target_s: float) -> tuple[float, float]:
+    """Wall time of one bare step on a 1-element model [s], launched one by one and replayed from captured
+    graphs: the fixed Python and launch cost per step."""
     model = build_model(kind, 0.01, 0.01, 0.01, (1, 1, 1), device)
     sim = wc.Simulation(model, check_interval=10**9, progress=False)
     steps, seconds = calibrated_best(warp_runner(sim, model.device), target_s, target_s * 2)
-    return seconds / steps
+    g_steps, g_seconds = calibrated_best(graph_runner(sim, model.device), target_s, target_s * 2)
+    return seconds / steps, g_seconds / g_steps
 
 
 def available_memory() -> float:
@@ -333,6 +352,7 @@ def measure(config: dict, device, target_s: float, jitter: float = 0.0, baseline
     cap = MAX_CONFIG_S / (2 * REPEATS)
     steps, seconds = calibrated_best(warp_runner(sim, model.device), target_s, cap)
     rate = model.element_count * steps / seconds
+    g_steps, g_seconds = calibrated_best(graph_runner(sim, model.device), target_s, cap)
     rec = {
         "element": kind,
         "elements": int(model.element_count),
@@ -348,6 +368,8 @@ def measure(config: dict, device, target_s: float, jitter: float = 0.0, baseline
         "element_shapes": int(sum(b.shape_K.shape[0] for b in model.blocks)),
         "jitter": jitter,
         "step_s": seconds / steps,
+        "graph_step_s": g_seconds / g_steps,
+        "graph_element_updates_per_s": model.element_count * g_steps / g_seconds,
         "dt_s": sim.dt,
         "build_s": t_build,
         "repeats": REPEATS,
@@ -418,20 +440,21 @@ def _fmt(x, spec):
 
 def print_table(records) -> None:
     head = (f"{'element':7s} {'mesh':>12s} {'elements':>9s} {'nodes':>9s} {'shapes':>7s} {'steps':>7s} "
-            f"{'seconds':>8s} {'step µs':>9s} {'elem-upd/s':>10s} {'base µs':>9s} {'base e-u/s':>10s} {'ratio':>6s}"
-            "  device")
+            f"{'seconds':>8s} {'step µs':>9s} {'elem-upd/s':>10s} {'graph µs':>9s} {'base µs':>9s} {'base e-u/s':>10s} "
+            f"{'ratio':>6s}  device")
     print(head)
     print("-" * len(head))
     for r in records:
         base_us = r.get("baseline_step_s")
         print(f"{r['element']:7s} {r['mesh']:>12s} {r['elements']:9d} {r['nodes']:9d} {r['element_shapes']:7d} "
               f"{r['steps']:7d} {r['seconds']:8.3f} {r['step_s'] * 1e6:9.1f} {r['element_updates_per_s']:10.3g} "
-              f"{_fmt(None if base_us is None else base_us * 1e6, '9.1f'):>9s} "
+              f"{r['graph_step_s'] * 1e6:9.1f} {_fmt(None if base_us is None else base_us * 1e6, '9.1f'):>9s} "
               f"{_fmt(r['baseline_element_updates_per_s'], '10.3g'):>10s} {_fmt(r['ratio_to_baseline'], '6.2f'):>6s}"
               f"  {r['device']}")
     print("shapes: distinct element shapes, whose element data warpcrack stores once (see --jitter); step µs: wall "
-          "time of one step; base: the scipy.sparse baseline on the same mesh; ratio: warpcrack / baseline "
-          "element-updates per second")
+          "time of one step, launched one by one (elem-upd/s and ratio use it); graph µs: the same steps replayed "
+          "from captured graphs, as Simulation.run does between outputs; base: the scipy.sparse baseline on the "
+          "same mesh; ratio: warpcrack / baseline element-updates per second")
 
 
 def main(argv=None):
@@ -465,15 +488,16 @@ def main(argv=None):
               f"scipy {machine['scipy']}")
         print(f"timings: best of {REPEATS}, each ≈{target:g} s; baseline: scipy.sparse float32 CSR central "
               "difference on the free dofs (one CPU thread)\n", flush=True)
-        overhead = {}
+        overhead, graph_overhead = {}, {}
         for kind in args.elements:
-            overhead[kind] = step_overhead(kind, args.device, target)
+            overhead[kind], graph_overhead[kind] = step_overhead(kind, args.device, target)
         records = []
         for config in configurations(args.elements, sizes, args.large, args.quick):
             print(f"  {config['kind']} {config['label']} {'x'.join(map(str, config['cells']))} ...", flush=True)
             rec = measure(config, args.device, target, jitter=args.jitter)
             if rec is not None:
                 rec["step_overhead_s"] = overhead[rec["element"]]
+                rec["graph_step_overhead_s"] = graph_overhead[rec["element"]]
                 records.append(rec)
     print()
     print_table(records)
@@ -481,15 +505,18 @@ def main(argv=None):
           "cantilever mesh:")
     for kind in args.elements:
         cant = next((r for r in records if r["element"] == kind and r["label"] == "cantilever"), None)
-        line = f"  {kind:6s} overhead {overhead[kind] * 1e6:7.1f} µs/step"
+        line = (f"  {kind:6s} overhead {overhead[kind] * 1e6:7.1f} µs/step launched, "
+                f"{graph_overhead[kind] * 1e6:6.1f} µs/step from graphs")
         if cant is not None:
-            line += (f"; cantilever {cant['mesh']} ({cant['elements']} elements) {cant['step_s'] * 1e6:8.1f} µs/step"
-                     f" → overhead {100.0 * overhead[kind] / cant['step_s']:4.1f} % of the step")
+            line += (f"; cantilever {cant['mesh']} ({cant['elements']} elements) {cant['step_s'] * 1e6:8.1f} / "
+                     f"{cant['graph_step_s'] * 1e6:.1f} µs/step → overhead {100.0 * overhead[kind] / cant['step_s']:4.1f}"
+                     f" / {100.0 * graph_overhead[kind] / cant['graph_step_s']:4.1f} % of the step")
         print(line)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"records": records, "machine": machine,
                        "overhead_s": {k: v for k, v in overhead.items()},
+                       "graph_overhead_s": {k: v for k, v in graph_overhead.items()},
                        "settings": {"target_s": target, "repeats": REPEATS, "kept": "best",
                                     "warmup_steps": WARMUP_STEPS, "quick": args.quick, "large": args.large,
                                     "jitter": args.jitter}},
