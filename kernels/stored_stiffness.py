@@ -1,8 +1,14 @@
 """Elements described by a stored element stiffness K_e: hex8 (2×2×2 Gauss, B-bar), hex8I, tet4 (DESIGN §1.4).
 
 K_e is computed at build time (``warpcrack.elements``) once per distinct element shape and indexed per element,
-so a structured mesh stores a handful of 24×24 matrices. They are kept in float64: see the matrix-vector product. f_int,e = K_e u_e; Rayleigh β adds β K_e v_e to the
-damping force and linear bulk viscosity adds c_b ε̇_vol b_I with the element's mean gradient b.
+so a structured mesh stores a handful of 24×24 matrices. They are kept in float64: see the matrix-vector product.
+f_int,e = K_e u_e; Rayleigh β adds β K_e v_e to the damping force and linear bulk viscosity adds c_b ε̇_vol b_I
+with the element's mean gradient b.
+
+K_e is stored by columns in blocks of four rows (``stiffness_columns``) and the product is accumulated column by
+column, f += K_:c u_c: every row keeps its own float64 sum in the same order c = 0, 1, ... as a row-by-row dot
+product, but six independent 4-row accumulators replace one dependency chain per row (hex8i, 10k elements:
+156 → 135 ns per element on this CPU).
 """
 
 import functools
@@ -14,18 +20,57 @@ from . import MODULE_OPTIONS
 wp.set_module_options(MODULE_OPTIONS)
 
 
+def stiffness_columns(K, device=None) -> wp.array:
+    """Device array (S, n, n/4) of vec4d: column c of each K_e (S, n, n) as n/4 consecutive 4-vectors."""
+    import numpy as np
+
+    K = np.asarray(K, dtype=np.float64)
+    columns = np.ascontiguousarray(np.swapaxes(K, 1, 2)).reshape(K.shape[0], K.shape[1], K.shape[2] // 4, 4)
+    return wp.array(columns, dtype=wp.vec4d, device=device)
+
+
 @functools.cache
 def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk_viscosity: bool):
     """Force kernel for elements with ``node_count`` nodes and a stored K_e, specialised at build time."""
     dof_count = 3 * node_count
     vec_e = wp.types.vector(length=dof_count, dtype=wp.float64)
+    blocks = dof_count // 4
+
+    @wp.func
+    def column_product(shape_K: wp.array3d(dtype=wp.vec4d), s: int, x: vec_e) -> vec_e:
+        """K_e x for shape s, column by column (f += K_:c x_c) in six (tet4: three) 4-row blocks."""
+        acc0 = wp.vec4d()
+        acc1 = wp.vec4d()
+        acc2 = wp.vec4d()
+        acc3 = wp.vec4d()
+        acc4 = wp.vec4d()
+        acc5 = wp.vec4d()
+        for c in range(wp.static(dof_count)):
+            xc = x[c]
+            acc0 += shape_K[s, c, 0] * xc
+            acc1 += shape_K[s, c, 1] * xc
+            acc2 += shape_K[s, c, 2] * xc
+            if wp.static(blocks > 3):
+                acc3 += shape_K[s, c, 3] * xc
+                acc4 += shape_K[s, c, 4] * xc
+                acc5 += shape_K[s, c, 5] * xc
+        out = vec_e()
+        for j in range(4):
+            out[j] = acc0[j]
+            out[4 + j] = acc1[j]
+            out[8 + j] = acc2[j]
+            if wp.static(blocks > 3):
+                out[12 + j] = acc3[j]
+                out[16 + j] = acc4[j]
+                out[20 + j] = acc5[j]
+        return out
 
     @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
     def eval_stored_stiffness_force(
         # Model:
         elem_nodes: wp.array2d(dtype=wp.int32),
         elem_shape: wp.array(dtype=wp.int32),
-        shape_K: wp.array3d(dtype=wp.float64),
+        shape_K: wp.array3d(dtype=wp.vec4d),
         shape_b: wp.array2d(dtype=wp.vec3),
         shape_bulk: wp.array(dtype=wp.float32),
         beta: wp.float32,
@@ -59,22 +104,15 @@ def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk
             for I in range(wp.static(node_count)):
                 eps_vol_rate += wp.dot(shape_b[s, I], v_half[elem_nodes[e, I]])
         q = shape_bulk[s] * eps_vol_rate
+        acc = column_product(shape_K, s, u_e)
+        acc_d = vec_e()
+        if wp.static(beta_damping):
+            acc_d = column_product(shape_K, s, v_e)
         for I in range(wp.static(node_count)):
-            f = wp.vec3(0.0)
+            f = wp.vec3(wp.float32(acc[3 * I]), wp.float32(acc[3 * I + 1]), wp.float32(acc[3 * I + 2]))
             fd = wp.vec3(0.0)
-            for k in range(3):
-                row = 3 * I + k
-                # float64 entries and sums: a bending-accurate K_e (hex8i) has entries far larger than its
-                # bending stiffness, and one float32 rounding shared by every element of a shape would bias it
-                acc = wp.float64(0.0)
-                acc_d = wp.float64(0.0)
-                for c in range(wp.static(dof_count)):
-                    K_rc = shape_K[s, row, c]
-                    acc += K_rc * u_e[c]
-                    if wp.static(beta_damping):
-                        acc_d += K_rc * v_e[c]
-                f[k] = wp.float32(acc)
-                fd[k] = wp.float32(acc_d)
+            if wp.static(beta_damping):
+                fd = wp.vec3(wp.float32(acc_d[3 * I]), wp.float32(acc_d[3 * I + 1]), wp.float32(acc_d[3 * I + 2]))
             node = elem_nodes[e, I]
             wp.atomic_add(f_int, node, f)
             if wp.static(beta_damping or bulk_viscosity):

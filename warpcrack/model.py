@@ -945,6 +945,7 @@ def _upload_model(model, blocks, mass, mask, bc_vel, bc_amp, v0):
     model.bc_velocity = wp.array(bc_vel.astype(f32), dtype=wp.vec3)
     model.bc_amplitude = wp.array(bc_amp, dtype=wp.int32)
     from .kernels.hex8r import mat66
+    from .kernels.stored_stiffness import stiffness_columns
 
     for b in blocks:
         s = b._shape_data
@@ -971,7 +972,7 @@ def _upload_model(model, blocks, mass, mask, bc_vel, bc_amp, v0):
             d["shape_D"] = wp.array(np.broadcast_to(b.D.astype(f32), (S, 6, 6)).copy(), dtype=mat66)
             d["shape_bulk"] = wp.array(bulk.astype(f32), dtype=wp.float32)
         else:
-            d["shape_K"] = wp.array(b.shape_K, dtype=wp.float64)
+            d["shape_K"] = stiffness_columns(b.shape_K)
             d["shape_bulk"] = wp.array((bulk * s["V"]).astype(f32), dtype=wp.float32)
         b.device_arrays = d
         del b._shape_data
