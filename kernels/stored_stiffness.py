@@ -6,9 +6,9 @@ f_int,e = K_e u_e; Rayleigh β adds β K_e v_e to the damping force and linear b
 with the element's mean gradient b.
 
 K_e is stored by columns in blocks of four rows (``stiffness_columns``) and the product is accumulated column by
-column, f += K_:c u_c: every row keeps its own float64 sum in the same order c = 0, 1, ... as a row-by-row dot
-product, but six independent 4-row accumulators replace one dependency chain per row (hex8i, 10k elements:
-156 → 135 ns per element on this CPU).
+column, f += K_:c u_c, in float64: twelve independent 4-row accumulators (six row blocks × even/odd columns)
+instead of one dependency chain per row, so the loop runs at the FMA throughput rather than its latency (hex8i,
+10k elements: 156 → 90 ns per element on this CPU; tet4 37 → 28).
 """
 
 import functools
@@ -38,31 +38,46 @@ def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk
 
     @wp.func
     def column_product(shape_K: wp.array3d(dtype=wp.vec4d), s: int, x: vec_e) -> vec_e:
-        """K_e x for shape s, column by column (f += K_:c x_c) in six (tet4: three) 4-row blocks."""
-        acc0 = wp.vec4d()
-        acc1 = wp.vec4d()
-        acc2 = wp.vec4d()
-        acc3 = wp.vec4d()
-        acc4 = wp.vec4d()
-        acc5 = wp.vec4d()
-        for c in range(wp.static(dof_count)):
-            xc = x[c]
-            acc0 += shape_K[s, c, 0] * xc
-            acc1 += shape_K[s, c, 1] * xc
-            acc2 += shape_K[s, c, 2] * xc
+        """K_e x for shape s, column by column (f += K_:c x_c) in six (tet4: three) 4-row blocks, each with two
+        partial sums (even and odd columns) added at the end: twelve independent accumulator chains."""
+        e0 = wp.vec4d()
+        e1 = wp.vec4d()
+        e2 = wp.vec4d()
+        e3 = wp.vec4d()
+        e4 = wp.vec4d()
+        e5 = wp.vec4d()
+        o0 = wp.vec4d()
+        o1 = wp.vec4d()
+        o2 = wp.vec4d()
+        o3 = wp.vec4d()
+        o4 = wp.vec4d()
+        o5 = wp.vec4d()
+        for h in range(wp.static(dof_count // 2)):
+            c = 2 * h
+            xe = x[c]
+            xo = x[c + 1]
+            e0 += shape_K[s, c, 0] * xe
+            o0 += shape_K[s, c + 1, 0] * xo
+            e1 += shape_K[s, c, 1] * xe
+            o1 += shape_K[s, c + 1, 1] * xo
+            e2 += shape_K[s, c, 2] * xe
+            o2 += shape_K[s, c + 1, 2] * xo
             if wp.static(blocks > 3):
-                acc3 += shape_K[s, c, 3] * xc
-                acc4 += shape_K[s, c, 4] * xc
-                acc5 += shape_K[s, c, 5] * xc
+                e3 += shape_K[s, c, 3] * xe
+                o3 += shape_K[s, c + 1, 3] * xo
+                e4 += shape_K[s, c, 4] * xe
+                o4 += shape_K[s, c + 1, 4] * xo
+                e5 += shape_K[s, c, 5] * xe
+                o5 += shape_K[s, c + 1, 5] * xo
         out = vec_e()
         for j in range(4):
-            out[j] = acc0[j]
-            out[4 + j] = acc1[j]
-            out[8 + j] = acc2[j]
+            out[j] = e0[j] + o0[j]
+            out[4 + j] = e1[j] + o1[j]
+            out[8 + j] = e2[j] + o2[j]
             if wp.static(blocks > 3):
-                out[12 + j] = acc3[j]
-                out[16 + j] = acc4[j]
-                out[20 + j] = acc5[j]
+                out[12 + j] = e3[j] + o3[j]
+                out[16 + j] = e4[j] + o4[j]
+                out[20 + j] = e5[j] + o5[j]
         return out
 
     @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
