@@ -9,7 +9,7 @@ Two timings per model: the bare increment (``ExplicitSolver.step`` and the clock
 ``Simulation.run`` with the headline scene's outputs (history every 2e-5 s, energy every 1e-4 s, the divergence
 check every 20 steps; no files), where contact adds its contact.csv row (resultants) on each sampling step.
 
-    python benchmarks/contact_overhead.py --fractions 0.1 0.2 0.5 --json out.json
+    python benchmarks/contact_overhead.py --fractions 0.1 0.2 0.5 --sliding finite small --json out.json
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from warpcrack.mesh import Layer
 from warpcrack.sandwich import Delamination, sandwich_beam
 
 
-def build(fraction, contact, nx, ny, mu, device):
+def build(fraction, contact, nx, ny, mu, device, sliding="finite"):
     layers = [Layer(1e-3, 1, "bottom_face", material("glass_epoxy")), Layer(4e-3, 2, "core", material("pvc_foam")),
               Layer(1e-3, 1, "top_face", material("glass_epoxy"))]
     L = 0.2
@@ -37,7 +37,7 @@ def build(fraction, contact, nx, ny, mu, device):
     b.fix("clamp")
     b.add_nodal_load("load_point", total_force=(0, 0, -20.0), amplitude=wc.HalfSine(1e-4))
     if contact:
-        b.add_crack_contact(beam.crack, mu=mu)
+        b.add_crack_contact(beam.crack, mu=mu, sliding=sliding)
     return b.finalize(device), beam
 
 
@@ -76,18 +76,20 @@ def main(argv=None):
     p.add_argument("--mu", type=float, default=0.3)
     p.add_argument("--steps", type=int, default=2000)
     p.add_argument("--device", default="cpu")
+    p.add_argument("--sliding", nargs="+", default=["finite", "small"], choices=["finite", "small"],
+                   help="contact formulations to time (ContactSettings.sliding)")
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
     wp.config.log_level = 30
     records = []
     print(f"device {args.device}, hex8i, layers {args.nx}x{args.ny}, μ = {args.mu}; times per step in µs "
           f"(bare increment | run with the headline's outputs)")
-    print(f"{'crack':>6s} {'elements':>8s} {'slaves':>6s} {'no-contact':>10s} {'contact':>8s} {'elements':>8s} "
-          f"{'extra':>6s} {'run: no-contact':>15s} {'contact':>8s} {'extra':>6s} {'active pairs':>12s}")
-    for fr in args.fractions:
+    print(f"{'sliding':>7s} {'crack':>6s} {'elements':>8s} {'slaves':>6s} {'no-contact':>10s} {'contact':>8s} "
+          f"{'elements':>8s} {'extra':>6s} {'run: no-contact':>15s} {'contact':>8s} {'extra':>6s} {'active pairs':>12s}")
+    for fr, sliding in [(fr, sl) for sl in args.sliding for fr in args.fractions]:
         times, runs = {}, {}
         for contact in (False, True):
-            model, beam = build(fr, contact, args.nx, args.ny, args.mu, args.device)
+            model, beam = build(fr, contact, args.nx, args.ny, args.mu, args.device, sliding)
             sim = wc.Simulation(model, progress=False, history_sets=["sensor_tip"], history_interval=2e-5,
                                 energy_interval=1e-4)
             sim.run(t_end=1.5e-4)  # strike, then time the free vibration with a breathing crack
@@ -104,9 +106,9 @@ def main(argv=None):
                "contact_extra_per_step": extra / times[False], "contact_extra_per_element_force": extra / elem,
                "run_step_no_contact_s": runs[False], "run_step_contact_s": runs[True],
                "run_contact_extra_per_step": extra_run / runs[False],
-               "active_pairs_last_step": active, "device": args.device, "mu": args.mu}
+               "active_pairs_last_step": active, "device": args.device, "mu": args.mu, "sliding": sliding}
         records.append(rec)
-        print(f"{fr:6.0%} {model.element_count:8d} {slaves:6d} {times[False] * 1e6:10.1f} {times[True] * 1e6:8.1f} "
+        print(f"{sliding:>7s} {fr:6.0%} {model.element_count:8d} {slaves:6d} {times[False] * 1e6:10.1f} {times[True] * 1e6:8.1f} "
               f"{elem * 1e6:8.1f} {extra / times[False]:6.0%} {runs[False] * 1e6:15.1f} {runs[True] * 1e6:8.1f} "
               f"{extra_run / runs[False]:6.0%} {active:12d}")
     if args.json:

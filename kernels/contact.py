@@ -41,7 +41,10 @@ ISTAT_ITERATIONS = wp.constant(4)  # normal passes the one-launch increment used
 ISTAT_NONCONVERGED = wp.constant(5)  # 1: the one-launch increment stopped at the iteration cap
 ISTAT_STEP_SLOTS = 6
 ISTAT_NONCONVERGED_RUN = wp.constant(6)  # increments of a captured run that stopped at the iteration cap
+ISTAT_SLID = wp.constant(7)  # small sliding: slaves found farther than SMALL_SLIDING_LIMIT from their anchor
 ISTAT_SLOTS = 8
+
+SMALL_SLIDING_LIMIT = wp.constant(0.2)  # tangential offset from the anchor, relative to the local face size
 
 
 @wp.func
@@ -303,6 +306,7 @@ class ContactDirection:
     """
 
     kind: int  # DIRECTION_FACES or DIRECTION_PLANE
+    small_sliding: int  # 1: pairs fixed after the first increment (ContactSettings.sliding = "small")
     count: int  # slave nodes
     mirror: int  # index of the other direction of a balanced pair in the system's direction array, −1 none
     partition: wp.float32  # ½ balanced, 1 master–slave
@@ -365,12 +369,68 @@ class ContactNodes:
 
 
 @wp.func
+def finish_prediction(d: ContactDirection, s: int, g: ContactNodes, node: int, face: wp.vec4i, w: wp.vec4,
+                      n: wp.vec3, delta: wp.float32, allowed: wp.float32):
+    """Store a paired constraint: N_k, normal, allowance, w = 1/m_s + Σ N_k²/m_k; count it and its penetration."""
+    d.c_weight[s] = w
+    d.c_normal[s] = n
+    d.c_gap[s] = allowed  # the allowance is kept here; the passes measure the gap afresh
+    d.c_w[s] = constraint_inverse_mass(node, face, w, n, g.inv_mass)
+    wp.atomic_add(g.istats, ISTAT_PAIRED, 1)
+    if delta > 0.0:
+        wp.atomic_add(g.istats, ISTAT_ACTIVE, 1)
+        wp.atomic_max(g.stats, STAT_MAX_PENETRATION, delta)
+
+
+@wp.func
+def predict_anchored_slave(d: ContactDirection, s: int, g: ContactNodes):
+    """Small sliding (ABAQUS's SMALL SLIDING contact pairs): slave s keeps the face and the point (N_k) it was
+    paired with in the first increment; the gap is measured along that face's current normal at that point.
+    A slave found farther than SMALL_SLIDING_LIMIT of its face size from the point is counted in ISTAT_SLID."""
+    d.c_lambda[s] = 0.0
+    d.c_friction[s] = wp.vec3(0.0)
+    face = d.c_face[s]
+    if face[0] < 0:
+        return  # unpaired in the first increment: stays so
+    node = d.slaves[s]
+    origin = g.x0[node]
+    p = g.u[node]
+    w = d.c_weight[s]
+    xa = (g.x0[face[0]] - origin) + g.u[face[0]]
+    xb = (g.x0[face[1]] - origin) + g.u[face[1]]
+    xc = (g.x0[face[2]] - origin) + g.u[face[2]]
+    n = wp.vec3(0.0)
+    x_m = w[0] * xa + w[1] * xb + w[2] * xc
+    if face[3] >= 0:
+        xd = (g.x0[face[3]] - origin) + g.u[face[3]]
+        x_m += w[3] * xd
+        xi = wp.float32(2.0) * (w[1] + w[2]) - wp.float32(1.0)  # N_k = ¼(1 ± ξ)(1 ± η) → (ξ, η)
+        eta = wp.float32(2.0) * (w[2] + w[3]) - wp.float32(1.0)
+        q = wp.float32(0.25)
+        t_xi = q * ((wp.float32(1.0) - eta) * (xb - xa) + (wp.float32(1.0) + eta) * (xc - xd))
+        t_eta = q * ((wp.float32(1.0) - xi) * (xd - xa) + (wp.float32(1.0) + xi) * (xc - xb))
+        n = wp.normalize(wp.cross(t_xi, t_eta))
+    else:
+        n = wp.normalize(wp.cross(xb - xa, xc - xa))
+    r = p - x_m
+    if wp.length(r - wp.dot(r, n) * n) > SMALL_SLIDING_LIMIT * d.tolerance_length[s]:
+        wp.atomic_add(g.istats, ISTAT_SLID, 1)
+    allowed = overclosure_allowance(s, wp.float32(0.0), d.tolerance_length, d.overclosure_steps, g.clock,
+                                    d.overclosure)
+    finish_prediction(d, s, g, node, face, w, n, wp.dot(x_m - p, n) - allowed, allowed)
+
+
+@wp.func
 def predict_face_slave(d: ContactDirection, s: int, g: ContactNodes):
     """DESIGN §1.8 step 2: pair slave s with its closest candidate face in the predicted configuration.
 
     Writes the projection (master nodes, N_k, normal), the predicted penetration δ (minus the part of an initial
-    overclosure still to be removed), and w = 1/m_s + Σ N_k²/m_k.
+    overclosure still to be removed), and w = 1/m_s + Σ N_k²/m_k. With small sliding only in the first
+    increment (later: predict_anchored_slave).
     """
+    if d.small_sliding != 0 and g.clock[CLOCK_STEP] > wp.float64(0.0):
+        predict_anchored_slave(d, s, g)
+        return
     node = d.slaves[s]
     origin = g.x0[node]
     p = g.u[node]  # slave position relative to its own reference position
@@ -423,7 +483,6 @@ def predict_face_slave(d: ContactDirection, s: int, g: ContactNodes):
         d.c_gap[s] = -1.0e30
         d.c_w[s] = 0.0
         return
-    wp.atomic_add(g.istats, ISTAT_PAIRED, 1)
     delta = wp.dot(best_xm - p, best_n)  # E5: > 0 is penetration
     reference_penetration = wp.float32(0.0)
     if g.clock[CLOCK_STEP] == wp.float64(0.0):  # the overclosure of the reference configuration (u = 0)
@@ -435,13 +494,7 @@ def predict_face_slave(d: ContactDirection, s: int, g: ContactNodes):
     allowed = overclosure_allowance(s, reference_penetration, d.tolerance_length, d.overclosure_steps, g.clock,
                                     d.overclosure)
     delta = delta - allowed
-    d.c_weight[s] = best_w
-    d.c_normal[s] = best_n
-    d.c_gap[s] = allowed  # the allowance is kept here; the passes measure the gap afresh
-    d.c_w[s] = constraint_inverse_mass(node, best_face, best_w, best_n, g.inv_mass)
-    if delta > 0.0:
-        wp.atomic_add(g.istats, ISTAT_ACTIVE, 1)
-        wp.atomic_max(g.stats, STAT_MAX_PENETRATION, delta)
+    finish_prediction(d, s, g, node, best_face, best_w, best_n, delta, allowed)
 
 
 @wp.func

@@ -301,7 +301,7 @@ def test_fused_increment_equals_launch_per_phase():
     assert fused.max_penetration < GAP_TOL * 0.0025 and launched.max_penetration < GAP_TOL * 0.0025
 
 
-def sliding_layers():
+def sliding_layers(sliding="finite"):
     """A 10 mm layer sliding at 20 m/s over another along a crack of 20 × 2 faces of 10 mm: the candidate search
     goes stale (half the skin) every ~0.15 ms, so captured runs must rebuild between them."""
     mesh = box_mesh(0.2, 0.02, [Layer(0.01, 1, "lower", STEEL), Layer(0.01, 1, "upper", STEEL)], 20, 2)
@@ -310,7 +310,7 @@ def sliding_layers():
     upper = np.union1d(np.flatnonzero(mesh.points[:, 2] > 0.01 - 1e-12), crack.plus_nodes)
     b.add_node_set("top", np.flatnonzero(mesh.points[:, 2] > 0.02 - 1e-12))
     b.set_initial_velocity((20.0, 0.0, -0.5), nodes=upper)
-    b.add_crack_contact(crack, mu=0.1)
+    b.add_crack_contact(crack, mu=0.1, sliding=sliding)
     return b.finalize("cpu")
 
 
@@ -338,3 +338,36 @@ def test_captured_contact_increments_equal_stepping(case):
     assert rg.max_penetration == pytest.approx(rs.max_penetration, rel=1e-3, abs=1e-15)
     assert rg.contact_stats["nonconverged"] == rs.contact_stats["nonconverged"]
     assert rg.energy_balance_error == pytest.approx(rs.energy_balance_error, rel=1e-3, abs=1e-9)
+
+
+def test_small_sliding_follows_finite_sliding_and_warns_when_it_slides():
+    """sliding='small' (pairs of the first increment kept): on the breathing delamination it gives the
+    finite-sliding response to 1e-3 of the tip amplitude with the gap closed to tolerance; layers that slide
+    a face size get a warning and a count, not silence."""
+    tips = {}
+    for sliding in ("finite", "small"):
+        layers = [Layer(0.002, 2, "bottom", STEEL), Layer(0.002, 1, "top", STEEL)]
+        mesh = box_mesh(0.1, 0.01, layers, 40, 2)
+        mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=0.002, x=(0.03, 0.07)))
+        b = mesh.to_builder(element="hex8i")
+        b.fix("clamp")
+        b.add_nodal_load("tip", total_force=(0, 0, -200.0), amplitude=wc.HalfSine(2e-5))
+        b.add_crack_contact(crack, mu=0.3, sliding=sliding)
+        sim = wc.Simulation(b.finalize("cpu"), history_sets=["tip"], history_interval=2e-6, energy_interval=1e-5,
+                            progress=False)
+        result = sim.run(t_end=1.5e-3)
+        assert result.contact["active"].max() > 0
+        assert result.max_penetration < 2 * GAP_TOL * 0.0025
+        assert result.energy_balance_error < 2e-3
+        assert result.contact_stats["small_sliding_exceeded"] == 0
+        tips[sliding] = result.history["tip"]["u"][:, 2]
+    assert np.abs(tips["small"] - tips["finite"]).max() <= 1e-3 * np.abs(tips["finite"]).max()
+
+
+def test_small_sliding_beyond_its_limit_is_reported(caplog):
+    """Layers sliding 20 mm (two face sizes) with sliding='small': a warning and a count, not silence."""
+    sim = wc.Simulation(sliding_layers("small"), history_interval=5e-6, progress=False)
+    with caplog.at_level("WARNING", logger="warpcrack.contact"):
+        result = sim.run(t_end=1e-3)
+    assert result.contact_stats["small_sliding_exceeded"] > 0
+    assert any("small-sliding assumption no longer holds" in r.getMessage() for r in caplog.records)

@@ -16,24 +16,28 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 HEADLINE = os.path.join(ROOT, "examples", "scenes", "sandwich_delamination.toml")
 
 
-def headline_sim(out, restart=False):
-    built = build_scene(load_scene(HEADLINE).quick())
+def headline_sim(out, restart=False, sliding="finite"):
+    scene = load_scene(HEADLINE).quick()
+    scene.data.setdefault("contact", {})["sliding"] = sliding
+    built = build_scene(scene)
     return wc.Simulation(built.model, output_dir=str(out), history_sets=["sensor_tip", "load_point"],
                          history_interval=2e-5, field_interval=5e-4, energy_interval=1e-4, checkpoint_interval=1e-3,
                          restart=restart)
 
 
-def test_split_run_equals_straight_run(tmp_path):
+@pytest.mark.parametrize("sliding", ["finite", "small"])
+def test_split_run_equals_straight_run(tmp_path, sliding):
     """A run stopped after a checkpoint and restarted gives the same histories, energies, contact history and
-    field frames as a straight run: no gaps, no duplicates (CPU: bit for bit)."""
+    field frames as a straight run: no gaps, no duplicates (CPU: bit for bit). With small sliding the pairs of
+    the first increment travel in the checkpoint."""
     straight, split = tmp_path / "straight", tmp_path / "split"
-    headline_sim(straight).run(t_end=2.5e-3)
-    first = headline_sim(split)
+    headline_sim(straight, sliding=sliding).run(t_end=2.5e-3)
+    first = headline_sim(split, sliding=sliding)
     first.run(t_end=1.2e-3)  # checkpoint at 1 ms, then 0.2 ms more that the restart must not duplicate
     # emulate a crash after the 1 ms checkpoint: keep that checkpoint, as if the run died at 1.2 ms
     ckpt = np.load(split / "checkpoint.npz")
     assert abs(float(__import__("json").loads(str(ckpt["meta"]))["time"]) - 1.2e-3) < 1e-6  # the end-of-run one
-    headline_sim(split, restart=True).run(t_end=2.5e-3)
+    headline_sim(split, restart=True, sliding=sliding).run(t_end=2.5e-3)
     for name in ("history.csv", "energy.csv", "contact.csv"):
         a = np.loadtxt(straight / name, delimiter=",", skiprows=2)
         b = np.loadtxt(split / name, delimiter=",", skiprows=2)

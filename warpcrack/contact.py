@@ -23,6 +23,7 @@ log = logging.getLogger(__name__)
 
 METHODS = ("kinematic", "penalty")
 WEIGHTINGS = ("balanced", "master_slave")
+SLIDINGS = ("finite", "small")
 
 
 class ContactError(RuntimeError):
@@ -39,6 +40,11 @@ class ContactSettings:
         weighting: ``"balanced"`` (each face acts once as slave with partition ½) or ``"master_slave"`` (the
             '−' face is slave, the '+' face master).
         penalty: Penalty stiffness k_p [N/m] per slave node (penalty method only).
+        sliding: ``"finite"`` (default): every increment pairs each slave with its closest master face.
+            ``"small"`` (ABAQUS's SMALL SLIDING): the pairs (face and point) found in the first increment are kept
+            and the gap is measured along the face's current normal there — for faces that slide much less than
+            an element size (a delamination in vibration); a warning says when a slave has slid more than 20 %
+            of its face size. Skips the search and the projections after the first increment.
         skin: Search skin [m]; default half the largest master face size.
         tolerance: Residual penetration tolerance relative to the local element size (DESIGN: 1e-6).
         max_iterations: Cap on the normal-correction iterations per increment.
@@ -50,6 +56,7 @@ class ContactSettings:
     mu: float = 0.0
     weighting: str = "balanced"
     penalty: float = 0.0
+    sliding: str = "finite"
     skin: float | None = None
     tolerance: float = 1e-6
     max_iterations: int = 50
@@ -61,6 +68,8 @@ class ContactSettings:
             raise ValueError(f"contact method {self.method!r}: use one of {METHODS}.")
         if self.weighting not in WEIGHTINGS:
             raise ValueError(f"contact weighting {self.weighting!r}: use one of {WEIGHTINGS}.")
+        if self.sliding not in SLIDINGS:
+            raise ValueError(f"contact sliding {self.sliding!r}: use one of {SLIDINGS}.")
         if not (np.isfinite(self.mu) and self.mu >= 0):
             raise ValueError(f"friction coefficient mu = {self.mu!r} must be finite and ≥ 0.")
         if self.method == "penalty":
@@ -173,6 +182,7 @@ class _Direction:
         d = model.device
         st = kc.ContactDirection()
         st.kind = int(kc.DIRECTION_PLANE) if self.plane is not None else int(kc.DIRECTION_FACES)
+        st.small_sliding = int(self.settings.sliding == "small")
         st.count = self.count
         st.mirror = -1
         st.partition = self.partition
@@ -277,6 +287,8 @@ class ContactSystem:
         self._unread = False  # the fused path leaves its results in stats/istats until they are asked for
         self._capturing = False  # set by the solver while it records a graph of increments
         self._overrun_warned = False
+        self.slid = 0  # small sliding: slave-increments found beyond the small-sliding limit
+        self._slid_warned = False
         self.sum_stats = wp.zeros(kc.STAT_SLOTS, dtype=wp.float32, device=d)
         self._stale = True
         self.fused = model.device.is_cpu if fused is None else bool(fused)
@@ -438,6 +450,8 @@ class ContactSystem:
             return
         self._unread = False
         stats, istats = self.pair()
+        if istats[kc.ISTAT_SLID]:
+            self._report_sliding()
         active = int(istats[kc.ISTAT_ACTIVE])
         self._last = {"active": active, "paired": int(istats[kc.ISTAT_PAIRED]),
                      "penetration_predicted": float(stats[kc.STAT_MAX_PENETRATION])}
@@ -494,6 +508,8 @@ class ContactSystem:
             self.nonconverged += 1
             log.warning("kinematic contact did not converge in %d iterations: residual %.3g of the element size",
                         self._max_iterations, float(stats[kc.STAT_MAX_GAP]))
+        if istats[kc.ISTAT_SLID]:
+            self._report_sliding()
 
     # --- captured runs of increments (DESIGN §2.4) -----------------------------------------------------------
     @property
@@ -535,7 +551,26 @@ class ContactSystem:
                         "larger ContactSettings.skin for motions this fast.", stale, self._skin)
         if stale > 0.5 * self._skin:
             self.rebuild(self.state.u)
+        if istats[kc.ISTAT_SLID]:
+            self._report_sliding()
         return float(stats[kc.STAT_RESIDUAL_RUN])
+
+    def _report_sliding(self) -> None:
+        """Small sliding broken: warn once, then keep counting silently (ISTAT_SLID is zeroed here)."""
+        stats, istats = self._read_stats()
+        count = int(istats[kc.ISTAT_SLID])
+        self.slid += count
+        if not self._slid_warned:
+            self._slid_warned = True
+            log.warning("contact (sliding='small'): a slave node is more than %.0f %% of its face size away from the "
+                        "point it was paired with in the first increment; the small-sliding assumption no longer "
+                        "holds. Use sliding='finite' for this scene.", 100.0 * float(kc.SMALL_SLIDING_LIMIT))
+        if self._views is not None:
+            istats[kc.ISTAT_SLID] = 0
+        else:
+            ist = istats.copy()
+            ist[kc.ISTAT_SLID] = 0
+            self.istats.assign(ist)
 
     # --- penalty -------------------------------------------------------------------------------------------
     def penalty_force(self, energy: bool) -> None:

@@ -15,7 +15,8 @@ README.md for the full reference and ``examples/scenes/`` for complete files::
     [[load]]     set, force = [Fx, Fy, Fz] (resultant on the set) | force_per_node, amplitude = {type, ...}
     [initial]    velocity = [..], set
     [body]       gravity = [gx, gy, gz]
-    [contact]    method = "kinematic" | "penalty" | "off", mu, weighting, penalty, skin, tolerance, max_iterations
+    [contact]    method = "kinematic" | "penalty" | "off", mu, weighting, sliding, penalty, skin, tolerance,
+                 max_iterations
     [damping]    alpha, beta, bulk_viscosity
     [time]       end, dt, safety, solver = "explicit" (default) | "implicit" (Newmark + Lagrange multipliers,
                  the comparison method; dt defaults to 10 × the explicit stable step)
@@ -112,6 +113,7 @@ SCHEMA = {
     "body": {"gravity": ("vec3", False, None)},
     "contact": {"method": (str, False, ("kinematic", "penalty", "off")), "mu": (float, False, _nonneg),
                 "weighting": (str, False, ("balanced", "master_slave")), "penalty": (float, False, _positive),
+                "sliding": (str, False, ("finite", "small")),
                 "skin": (float, False, _positive), "tolerance": (float, False, _positive),
                 "max_iterations": (int, False, _positive), "friction_iterations": (int, False, _positive)},
     "damping": {"alpha": (float, False, _nonneg), "beta": (float, False, _nonneg),

@@ -235,7 +235,8 @@ class RunResult:
         files: Files written (absolute paths).
         contact: Contact history columns (``ContactRecorder.FIELDS``), empty without contact.
         max_penetration: Largest residual penetration after the contact correction over the run [m].
-        contact_stats: Candidate rebuilds and increments whose correction hit the iteration cap.
+        contact_stats: Candidate rebuilds, increments whose correction hit the iteration cap, and (small sliding)
+            slave-increments found beyond the small-sliding limit.
     """
 
     steps: int
@@ -469,6 +470,9 @@ class Simulation:
         if c is not None:
             for k, dr in enumerate(c.directions):
                 arrays[f"contact{k}_overclosure"] = dr.overclosure
+                if dr.settings.sliding == "small":  # the pairs of the first increment are state
+                    arrays[f"contact{k}_face"] = dr.c_face
+                    arrays[f"contact{k}_weight"] = dr.c_weight
         return arrays
 
     def save_checkpoint(self, path: str | None = None) -> str:
@@ -596,7 +600,8 @@ class Simulation:
                          energy=self.energy.as_arrays(), energy_balance_error=self.energy.max_error, files=files,
                          contact=self.contact.as_arrays() if self.contact else {},
                          max_penetration=self.max_residual_penetration,
-                         contact_stats={"rebuilds": c.rebuilds, "nonconverged": c.nonconverged} if c else {})
+                         contact_stats={"rebuilds": c.rebuilds, "nonconverged": c.nonconverged,
+                                        "small_sliding_exceeded": c.slid} if c else {})
 
     def close(self) -> None:
         self.history.close()
