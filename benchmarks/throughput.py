@@ -45,6 +45,7 @@ import math
 import os
 import platform
 import resource
+import sys
 import time
 
 import numpy as np
@@ -55,6 +56,9 @@ import warp as wp
 import warpcrack as wc
 from warpcrack.mesh import Layer, box_mesh
 from warpcrack.modal import free_dofs, lumped_mass_vector
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import calculix as cx  # noqa: E402  (benchmarks/calculix.py)
 
 ELEMENT_KINDS = ("hex8r", "hex8", "hex8i", "tet4")
 SIZES = (1_000, 10_000, 100_000)
@@ -261,6 +265,43 @@ class ScipyCentralDifference:
         self.steps += steps
 
 
+# --- the CalculiX peer -------------------------------------------------------------------------------------------
+CCX_INCREMENTS = 100  # explicit increments timed on top of a one-increment job (its fixed cost)
+
+
+def calculix_rate(model, workdir: str) -> dict:
+    """CalculiX (``ccx``, one thread) ``*DYNAMIC, EXPLICIT`` on the same mesh with the same element type
+    (C3D8R for hex8r): CPU seconds per increment over CCX_INCREMENTS increments, less a one-increment job's.
+    Element updates per second = elements / (CPU s per increment). Raises RuntimeError when ccx fails."""
+    kind = model.blocks[0].kind
+    ccx_type = cx.CCX_ELEMENT[kind]
+    cells = model.blocks[0].connectivity
+    clamp = model.node_set("clamp")
+    tip = model.node_set("tip")
+    forces = np.tile([0.0, 0.0, -100.0 / tip.size], (tip.size, 1))
+    common = dict(E=STEEL.E, nu=STEEL.nu, rho=STEEL.rho, nodal_forces=(tip, forces),
+                  amplitude=[(0.0, 0.0), (5e-5, 1.0), (1e-4, 0.0)], title=f"warpcrack throughput {kind}")
+
+    def job(t_end, name):
+        text = cx.write_inp(None, model.coords, cells, ccx_type, clamp, step="explicit", t_end=t_end, **common)
+        run = cx.run_ccx(workdir, name, text, timeout=900)
+        if run.error:
+            raise RuntimeError(run.error)
+        return run
+
+    probe = job(1e-9, "probe")
+    estimate = cx.parse_explicit_increment(probe.stdout).get("stable_estimate_s")
+    if not estimate:
+        raise RuntimeError("no 'COURANT initial stable time increment' in the ccx output")
+    timed = job((CCX_INCREMENTS + 0.5) * estimate, "timed")
+    dt = cx.parse_explicit_increment(timed.stdout).get("selected_s", estimate)
+    increments = int(round((CCX_INCREMENTS + 0.5) * estimate / dt))
+    per_increment = (timed.cpu_s - probe.cpu_s) / max(increments, 1)
+    return {"calculix_element": ccx_type, "calculix_increments": increments, "calculix_dt_s": dt,
+            "calculix_cpu_per_increment_s": per_increment,
+            "calculix_element_updates_per_s": model.element_count / per_increment, "calculix_setup_cpu_s": probe.cpu_s}
+
+
 # --- timing ------------------------------------------------------------------------------------------------------
 def warp_runner(sim, device):
     solver = sim.solver
@@ -335,7 +376,8 @@ def available_memory() -> float:
     return math.inf
 
 
-def measure(config: dict, device, target_s: float, jitter: float = 0.0, baseline: bool = True) -> dict | None:
+def measure(config: dict, device, target_s: float, jitter: float = 0.0, baseline: bool = True,
+            calculix: bool = False) -> dict | None:
     """Time one configuration (warpcrack, then the baseline); None when it would not fit in memory."""
     kind, cells = config["kind"], config["cells"]
     peak = estimated_peak_bytes(kind, cells, jitter)
@@ -394,6 +436,18 @@ def measure(config: dict, device, target_s: float, jitter: float = 0.0, baseline
         rec["baseline_u_subnormal_fraction"] = subnormal_fraction(base.u)
         if not np.all(np.isfinite(base.u)):
             print(f"  note: {kind} {mesh_name}: the baseline's displacements are not finite after timing", flush=True)
+    if calculix:
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="warpcrack_ccx_") as workdir:
+            try:
+                rec.update(calculix_rate(model, workdir))
+                rec["ratio_to_calculix_per_increment"] = rate / rec["calculix_element_updates_per_s"]
+                rec["ratio_to_calculix_per_simulated_time"] = (rec["ratio_to_calculix_per_increment"] * sim.dt
+                                                               / rec["calculix_dt_s"])
+            except RuntimeError as exc:
+                rec["calculix_note"] = f"ccx failed: {exc}"
+                print(f"  note: {kind} {mesh_name}: CalculiX {exc}", flush=True)
     u = sim.state.u.numpy()
     rec["u_subnormal_fraction"] = subnormal_fraction(u)
     if not np.all(np.isfinite(u)):
@@ -470,6 +524,9 @@ def main(argv=None):
                    help="move nodes by up to this fraction of the cell edge, so every element has its own shape "
                         "(default 0: regular boxes, one shared shape)")
     p.add_argument("--json", default=None, help="write the records and the machine description to this file")
+    p.add_argument("--no-calculix", action="store_true",
+                   help="skip the CalculiX peer (run by default on the cantilever and the 20k hex8r beam when "
+                        "ccx is installed: apt-get install calculix-ccx)")
     args = p.parse_args(argv)
     if not 0.0 <= args.jitter < 0.5:
         p.error(f"--jitter {args.jitter}: give a fraction of the cell edge in [0, 0.5), which keeps every element "
@@ -488,19 +545,34 @@ def main(argv=None):
               f"scipy {machine['scipy']}")
         print(f"timings: best of {REPEATS}, each ≈{target:g} s; baseline: scipy.sparse float32 CSR central "
               "difference on the free dofs (one CPU thread)\n", flush=True)
+        use_ccx = not args.no_calculix and not args.quick and cx.ccx_path() is not None
+        if not args.no_calculix and not args.quick and not use_ccx:
+            print("CalculiX peer skipped: no 'ccx' on PATH (apt-get install calculix-ccx)\n", flush=True)
         overhead, graph_overhead = {}, {}
         for kind in args.elements:
             overhead[kind], graph_overhead[kind] = step_overhead(kind, args.device, target)
         records = []
         for config in configurations(args.elements, sizes, args.large, args.quick):
             print(f"  {config['kind']} {config['label']} {'x'.join(map(str, config['cells']))} ...", flush=True)
-            rec = measure(config, args.device, target, jitter=args.jitter)
+            peer = use_ccx and config["label"] in ("cantilever", "beam-20k") and cx.CCX_ELEMENT.get(config["kind"])
+            rec = measure(config, args.device, target, jitter=args.jitter, calculix=bool(peer))
             if rec is not None:
                 rec["step_overhead_s"] = overhead[rec["element"]]
                 rec["graph_step_overhead_s"] = graph_overhead[rec["element"]]
                 records.append(rec)
     print()
     print_table(records)
+    peers = [r for r in records if r.get("calculix_element_updates_per_s")]
+    if peers:
+        print("\nCalculiX peer (ccx, one thread, *DYNAMIC, EXPLICIT on the same mesh, CPU time of "
+              f"{CCX_INCREMENTS} increments less a one-increment job):")
+        for r in peers:
+            print(f"  {r['element']} {r['mesh']} ({r['elements']} elements) vs {r['calculix_element']}: ccx "
+                  f"{r['calculix_cpu_per_increment_s'] * 1e3:.2f} ms/increment = "
+                  f"{r['calculix_element_updates_per_s']:.3g} element-updates/s → warpcrack "
+                  f"{r['ratio_to_calculix_per_increment']:.1f}× per element update, "
+                  f"{r['ratio_to_calculix_per_simulated_time']:.1f}× per simulated second (Δt {r['dt_s']:.3g} vs "
+                  f"ccx {r['calculix_dt_s']:.3g} s)")
     print("\nfixed per-step cost (1-element model: Python + the step's Warp launches, no real work) against the "
           "cantilever mesh:")
     for kind in args.elements:

@@ -369,6 +369,19 @@ class ContactNodes:
 
 
 @wp.func
+def face_nodes(face: wp.vec4i, origin: wp.vec3, g: ContactNodes):
+    """Current positions of a face's nodes relative to ``origin`` (reference differences first: exact for coincident
+    twins in float32); a triangle repeats its third node."""
+    xa = (g.x0[face[0]] - origin) + g.u[face[0]]
+    xb = (g.x0[face[1]] - origin) + g.u[face[1]]
+    xc = (g.x0[face[2]] - origin) + g.u[face[2]]
+    xd = xc
+    if face[3] >= 0:
+        xd = (g.x0[face[3]] - origin) + g.u[face[3]]
+    return xa, xb, xc, xd
+
+
+@wp.func
 def finish_prediction(d: ContactDirection, s: int, g: ContactNodes, node: int, face: wp.vec4i, w: wp.vec4,
                       n: wp.vec3, delta: wp.float32, allowed: wp.float32):
     """Store a paired constraint: N_k, normal, allowance, w = 1/m_s + Σ N_k²/m_k; count it and its penetration."""
@@ -396,14 +409,10 @@ def predict_anchored_slave(d: ContactDirection, s: int, g: ContactNodes):
     origin = g.x0[node]
     p = g.u[node]
     w = d.c_weight[s]
-    xa = (g.x0[face[0]] - origin) + g.u[face[0]]
-    xb = (g.x0[face[1]] - origin) + g.u[face[1]]
-    xc = (g.x0[face[2]] - origin) + g.u[face[2]]
+    xa, xb, xc, xd = face_nodes(face, origin, g)
     n = wp.vec3(0.0)
-    x_m = w[0] * xa + w[1] * xb + w[2] * xc
+    x_m = w[0] * xa + w[1] * xb + w[2] * xc + w[3] * xd
     if face[3] >= 0:
-        xd = (g.x0[face[3]] - origin) + g.u[face[3]]
-        x_m += w[3] * xd
         xi = wp.float32(2.0) * (w[1] + w[2]) - wp.float32(1.0)  # N_k = ¼(1 ± ξ)(1 ± η) → (ξ, η)
         eta = wp.float32(2.0) * (w[2] + w[3]) - wp.float32(1.0)
         q = wp.float32(0.25)
@@ -457,12 +466,7 @@ def predict_face_slave(d: ContactDirection, s: int, g: ContactNodes):
             continue
         face = d.faces[f]
         quad = d.face_is_quad[f]
-        xa = (g.x0[face[0]] - origin) + g.u[face[0]]
-        xb = (g.x0[face[1]] - origin) + g.u[face[1]]
-        xc = (g.x0[face[2]] - origin) + g.u[face[2]]
-        xd = xc
-        if quad != 0:
-            xd = (g.x0[face[3]] - origin) + g.u[face[3]]
+        xa, xb, xc, xd = face_nodes(face, origin, g)
         w, n = project_on_face(p, xa, xb, xc, xd, quad)
         x_m = w[0] * xa + w[1] * xb + w[2] * xc + w[3] * xd
         dist = wp.length(x_m - p)

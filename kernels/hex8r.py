@@ -44,6 +44,14 @@ def anisotropic_stress(H: wp.mat33, D: mat66) -> wp.mat33:
 
 
 @wp.func
+def scale_columns(A: wp.mat33, d: wp.vec3) -> wp.mat33:
+    """A diag(d)."""
+    return wp.mat33(A[0, 0] * d[0], A[0, 1] * d[1], A[0, 2] * d[2],
+                    A[1, 0] * d[0], A[1, 1] * d[1], A[1, 2] * d[2],
+                    A[2, 0] * d[0], A[2, 1] * d[1], A[2, 2] * d[2])
+
+
+@wp.func
 def node_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, p3: wp.vec3, p4: wp.vec3, p5: wp.vec3, p6: wp.vec3,
                  p7: wp.vec3):
     """Moments Σ_I s_I p_I of eight node values (VTK order) over the sign patterns of the reference nodes.
@@ -172,20 +180,16 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
             n7 = elem_nodes[e, 7]
             B = wp.matrix_from_rows(shape_b[s, 0], shape_b[s, 1], shape_b[s, 2])
             U, q0, q1, q2, q3 = node_moments(u[n0], u[n1], u[n2], u[n3], u[n4], u[n5], u[n6], u[n7])
+            Bd = wp.vec3(B[0, 0], B[1, 1], B[2, 2])
             if wp.static(axis_aligned):
-                Bd = wp.vec3(B[0, 0], B[1, 1], B[2, 2])
-                H = wp.mat33(U[0, 0] * Bd[0], U[0, 1] * Bd[1], U[0, 2] * Bd[2],
-                             U[1, 0] * Bd[0], U[1, 1] * Bd[1], U[1, 2] * Bd[2],
-                             U[2, 0] * Bd[0], U[2, 1] * Bd[1], U[2, 2] * Bd[2])
+                H = scale_columns(U, Bd)
             else:
                 H = U * B
             if wp.static(need_velocity):
                 V, r0, r1, r2, r3 = node_moments(v_half[n0], v_half[n1], v_half[n2], v_half[n3], v_half[n4],
                                                  v_half[n5], v_half[n6], v_half[n7])
                 if wp.static(axis_aligned):
-                    Hv = wp.mat33(V[0, 0] * Bd[0], V[0, 1] * Bd[1], V[0, 2] * Bd[2],
-                                  V[1, 0] * Bd[0], V[1, 1] * Bd[1], V[1, 2] * Bd[2],
-                                  V[2, 0] * Bd[0], V[2, 1] * Bd[1], V[2, 2] * Bd[2])
+                    Hv = scale_columns(V, Bd)
                 else:
                     Hv = V * B
         else:
@@ -260,7 +264,7 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
         if wp.static(parallelepiped):
             # f_I = σ b_I + Σ_α Γ_Iα C q_α: moments (Bσ)_row k for ξ, η, ζ and hq_α for the hourglass patterns
             if wp.static(axis_aligned):
-                P = wp.matrix_from_rows(Bd[0] * sigma[0], Bd[1] * sigma[1], Bd[2] * sigma[2])
+                P = wp.transpose(scale_columns(sigma, Bd))  # diag(B) σ, σ symmetric
             else:
                 P = B * sigma
             f0, f1, f2, f3, f4, f5, f6, f7 = node_values(P[0], P[1], P[2], hq0, hq1, hq2, hq3)
@@ -274,7 +278,7 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
             wp.atomic_add(f_int, n7, f7)
             if wp.static(need_velocity):
                 if wp.static(axis_aligned):
-                    Pd = wp.matrix_from_rows(Bd[0] * sigma_d[0], Bd[1] * sigma_d[1], Bd[2] * sigma_d[2])
+                    Pd = wp.transpose(scale_columns(sigma_d, Bd))
                 else:
                     Pd = B * sigma_d
                 d0, d1, d2, d3, d4, d5, d6, d7 = node_values(Pd[0], Pd[1], Pd[2], dq0, dq1, dq2, dq3)

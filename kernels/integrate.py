@@ -85,6 +85,44 @@ def prescribed_motion(
     return acc, v_new, f_e
 
 
+@wp.func
+def velocity_update(
+    i: int,
+    t: wp.float64,
+    dt_prev: wp.float32,
+    dt_next: wp.float32,
+    bc_mask: wp.array(dtype=wp.int32),
+    bc_velocity: wp.array(dtype=wp.vec3),
+    bc_amplitude: wp.array(dtype=wp.int32),
+    amp_kind: wp.array(dtype=wp.int32),
+    amp_params: wp.array2d(dtype=wp.float64),
+    table_t: wp.array(dtype=wp.float64),
+    table_v: wp.array(dtype=wp.float64),
+    m: wp.float32,
+    v_old: wp.vec3,
+    f_e: wp.vec3,
+    f_i: wp.vec3,
+    f_d: wp.vec3,
+    f_c: wp.vec3,
+):
+    """DESIGN §1.2 E2, E3 with prescribed dofs: a_n = M⁻¹(f_ext − f_int − f_damp + f_c), v_{n+½} = v_{n−½} +
+    ½(Δt_n + Δt_{n+1}) a_n. Returns (a_n, v_{n−½}, v_{n+½}, f_ext with reactions, Δt_n).
+
+    On the first increment (Δt_n = 0) the state holds v_0; v_{−½} = v_0 − ½Δt a_0 makes it a regular step (and
+    keeps the discrete energy identity), giving v_{½} = v_0 + ½Δt a_0, and Δt_n is taken as Δt_{n+1}.
+    """
+    acc = (f_e - f_i - f_d + f_c) * (wp.float32(1.0) / m)
+    if dt_prev == wp.float32(0.0):
+        v_old = v_old - wp.float32(0.5) * dt_next * acc
+        dt_prev = dt_next
+    h = wp.float32(0.5) * (dt_prev + dt_next)
+    v_new = v_old + h * acc
+    acc, v_new, f_e = prescribed_motion(i, t + wp.float64(0.5) * wp.float64(dt_next), bc_mask, bc_velocity,
+                                        bc_amplitude, amp_kind, amp_params, table_t, table_v, m, h, v_old,
+                                        f_i + f_d - f_c, acc, v_new, f_e)
+    return acc, v_old, v_new, f_e, dt_prev
+
+
 @functools.cache
 def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool, contact: int = 0,
                                         damping: bool = True):
@@ -157,20 +195,9 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
             f_c = f_contact[i]
             f_contact[i] = wp.vec3(0.0)
 
-        # DESIGN §1.2 E2, E3: a_n = M⁻¹(f_ext − f_int − f_damp); v_{n+½} = v_{n−½} + ½(Δt_n + Δt_{n+1}) a_n
-        inv_m = wp.float32(1.0) / m
-        acc = (f_e - f_i - f_d + f_c) * inv_m
-        if dt_prev == wp.float32(0.0):
-            # first increment: the state holds v_0; v_{−½} = v_0 − ½Δt a_0 makes it a regular step (and keeps
-            # the discrete energy identity), giving v_{½} = v_0 + ½Δt a_0
-            v_old = v_old - wp.float32(0.5) * dt_next * acc
-            dt_prev = dt_next
-        h = wp.float32(0.5) * (dt_prev + dt_next)
-        v_new = v_old + h * acc
-
-        acc, v_new, f_e = prescribed_motion(i, t + wp.float64(0.5) * clock[CLOCK_DT_NEXT], bc_mask, bc_velocity,
-                                            bc_amplitude, amp_kind, amp_params, table_t, table_v, m, h, v_old,
-                                            f_i + f_d - f_c, acc, v_new, f_e)
+        acc, v_old, v_new, f_e, dt_prev = velocity_update(i, t, dt_prev, dt_next, bc_mask, bc_velocity, bc_amplitude,
+                                                          amp_kind, amp_params, table_t, table_v, m, v_old, f_e,
+                                                          f_i, f_d, f_c)
 
         # E4: u_{n+1} = u_n + Δt_{n+1} v_{n+½}
         u_old = u[i]
@@ -317,17 +344,10 @@ def prepare_special_nodes_kernel(alpha_damping: bool, contact: int = 0, damping:
         f_c = wp.vec3(0.0)
         if wp.static(contact == CONTACT_PENALTY):
             f_c = f_contact[i]
-        f_i = f_int[i]
-        acc = (f_e - f_i - f_d + f_c) * (wp.float32(1.0) / m)
         first = dt_prev == wp.float32(0.0)
-        if first:
-            v_old = v_old - wp.float32(0.5) * dt_next * acc
-            dt_prev = dt_next
-        h = wp.float32(0.5) * (dt_prev + dt_next)
-        v_new = v_old + h * acc
-        acc, v_new, f_e = prescribed_motion(i, t + wp.float64(0.5) * clock[CLOCK_DT_NEXT], bc_mask, bc_velocity,
-                                            bc_amplitude, amp_kind, amp_params, table_t, table_v, m, h, v_old,
-                                            f_i + f_d - f_c, acc, v_new, f_e)
+        acc, v_old, v_new, f_e, dt_prev = velocity_update(i, t, dt_prev, dt_next, bc_mask, bc_velocity, bc_amplitude,
+                                                          amp_kind, amp_params, table_t, table_v, m, v_old, f_e,
+                                                          f_int[i], f_d, f_c)
         du = wp.float32(0.5) * dt_prev * v_old + wp.float32(0.5) * dt_next * v_new
         w_ext[i] = w_ext[i] + wp.float64(wp.dot(f_e, du))
         if wp.static(contact == CONTACT_KINEMATIC):

@@ -242,17 +242,23 @@ def test_pair_buffer_overflow_is_an_error():
         wc.Simulation(model).run(steps=1)
 
 
-def test_delamination_breathing_energy_and_no_penetration():
-    """A cantilever with a delamination, struck at the tip: faces never interpenetrate beyond tolerance and the
-    energy balance (contact dissipation included) holds; μ > 0 exercises the friction pass."""
+def delaminated_cantilever(mu=0.3, sliding="finite"):
+    """A steel cantilever 100 × 10 × 4 mm (hex8i 40 × 2, three layers) with a delamination from 30 to 70 mm at
+    z = 2 mm and a 20 µs tip blow; returns (builder, mesh) before finalize."""
     layers = [Layer(0.002, 2, "bottom", STEEL), Layer(0.002, 1, "top", STEEL)]
     mesh = box_mesh(0.1, 0.01, layers, 40, 2)
     mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=0.002, x=(0.03, 0.07)))
     b = mesh.to_builder(element="hex8i")
     b.fix("clamp")
     b.add_nodal_load("tip", total_force=(0, 0, -200.0), amplitude=wc.HalfSine(2e-5))
-    b.add_crack_contact(crack, mu=0.3)
-    model = b.finalize("cpu")
+    b.add_crack_contact(crack, mu=mu, sliding=sliding)
+    return b, mesh
+
+
+def test_delamination_breathing_energy_and_no_penetration():
+    """A cantilever with a delamination, struck at the tip: faces never interpenetrate beyond tolerance and the
+    energy balance (contact dissipation included) holds; μ > 0 exercises the friction pass."""
+    model = delaminated_cantilever()[0].finalize("cpu")
     sim = wc.Simulation(model, history_sets=["tip"], energy_interval=1e-5)
     result = sim.run(t_end=1.5e-3)
     assert result.contact["active"].max() > 0
@@ -265,13 +271,7 @@ def test_delamination_breathing_energy_and_no_penetration():
 def delaminated_cantilever_over_a_stop(mu=0.3):
     """The breathing-delamination cantilever above, with a rigid stop 20 µm under the tip: balanced crack faces with
     friction and a rigid plane in one contact system."""
-    layers = [Layer(0.002, 2, "bottom", STEEL), Layer(0.002, 1, "top", STEEL)]
-    mesh = box_mesh(0.1, 0.01, layers, 40, 2)
-    mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=0.002, x=(0.03, 0.07)))
-    b = mesh.to_builder(element="hex8i")
-    b.fix("clamp")
-    b.add_nodal_load("tip", total_force=(0, 0, -200.0), amplitude=wc.HalfSine(2e-5))
-    b.add_crack_contact(crack, mu=mu)
+    b, mesh = delaminated_cantilever(mu)
     tip_bottom = np.flatnonzero((np.abs(mesh.points[:, 0] - 0.1) < 1e-9) & (np.abs(mesh.points[:, 2]) < 1e-9))
     b.add_node_set("tip_bottom", tip_bottom)
     b.add_rigid_plane("tip_bottom", point=(0, 0, -2e-5), normal=(0, 0, 1), name="stop")
@@ -346,14 +346,7 @@ def test_small_sliding_follows_finite_sliding_and_warns_when_it_slides():
     a face size get a warning and a count, not silence."""
     tips = {}
     for sliding in ("finite", "small"):
-        layers = [Layer(0.002, 2, "bottom", STEEL), Layer(0.002, 1, "top", STEEL)]
-        mesh = box_mesh(0.1, 0.01, layers, 40, 2)
-        mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=0.002, x=(0.03, 0.07)))
-        b = mesh.to_builder(element="hex8i")
-        b.fix("clamp")
-        b.add_nodal_load("tip", total_force=(0, 0, -200.0), amplitude=wc.HalfSine(2e-5))
-        b.add_crack_contact(crack, mu=0.3, sliding=sliding)
-        sim = wc.Simulation(b.finalize("cpu"), history_sets=["tip"], history_interval=2e-6, energy_interval=1e-5,
+        sim = wc.Simulation(delaminated_cantilever(sliding=sliding)[0].finalize("cpu"), history_sets=["tip"], history_interval=2e-6, energy_interval=1e-5,
                             progress=False)
         result = sim.run(t_end=1.5e-3)
         assert result.contact["active"].max() > 0

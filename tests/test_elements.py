@@ -17,15 +17,22 @@ FORCE_RTOL = 2e-5
 ENERGY_RTOL = 1e-5
 
 
+def grid_hexes(gx, gy, gz):
+    """Nodes of the grid gx × gy × gz and its hexahedra in VTK order."""
+    X, Y, Z = np.meshgrid(gx, gy, gz, indexing="ij")
+    pts = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
+    ny, nz = len(gy), len(gz)
+    idx = lambda i, j, k: (i * ny + j) * nz + k  # noqa: E731
+    hexes = np.array([[idx(i, j, k), idx(i + 1, j, k), idx(i + 1, j + 1, k), idx(i, j + 1, k),
+                       idx(i, j, k + 1), idx(i + 1, j, k + 1), idx(i + 1, j + 1, k + 1), idx(i, j + 1, k + 1)]
+                      for i in range(len(gx) - 1) for j in range(ny - 1) for k in range(nz - 1)])
+    return pts, hexes
+
+
 def distorted_cube_mesh(h=0.01, seed=1):
     """2×2×2 hexes of a cube of side 2h with every node but the corners moved by up to 0.15 h."""
     g = np.linspace(0.0, 2 * h, 3)
-    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
-    pts = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
-    idx = lambda i, j, k: (i * 3 + j) * 3 + k  # noqa: E731
-    hexes = np.array([[idx(i, j, k), idx(i + 1, j, k), idx(i + 1, j + 1, k), idx(i, j + 1, k),
-                       idx(i, j, k + 1), idx(i + 1, j, k + 1), idx(i + 1, j + 1, k + 1), idx(i, j + 1, k + 1)]
-                      for i in range(2) for j in range(2) for k in range(2)])
+    pts, hexes = grid_hexes(g, g, g)
     rng = np.random.default_rng(seed)
     corner = np.all((pts == 0) | (pts == 2 * h), axis=1)
     pts = pts + np.where(corner[:, None], 0.0, rng.uniform(-0.15 * h, 0.15 * h, pts.shape))
@@ -186,13 +193,7 @@ def test_orthotropic_rotation_matches_rotated_geometry():
 def graded_parallelepiped_mesh(seed=3, sheared=True):
     """3×2×2 hexes on graded grid lines, mapped by a shear and a rotation (or left axis-aligned): 12
     parallelepipeds, all of distinct shape."""
-    gx, gy, gz = np.array([0.0, 0.01, 0.025, 0.045]), np.array([0.0, 0.008, 0.02]), np.array([0.0, 0.006, 0.01])
-    X, Y, Z = np.meshgrid(gx, gy, gz, indexing="ij")
-    pts = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
-    idx = lambda i, j, k: (i * 3 + j) * 3 + k  # noqa: E731
-    hexes = np.array([[idx(i, j, k), idx(i + 1, j, k), idx(i + 1, j + 1, k), idx(i, j + 1, k),
-                       idx(i, j, k + 1), idx(i + 1, j, k + 1), idx(i + 1, j + 1, k + 1), idx(i, j + 1, k + 1)]
-                      for i in range(3) for j in range(2) for k in range(2)])
+    pts, hexes = grid_hexes([0.0, 0.01, 0.025, 0.045], [0.0, 0.008, 0.02], [0.0, 0.006, 0.01])
     if not sheared:
         return pts, hexes
     shear = np.array([[1.0, 0.3, -0.2], [0.0, 1.0, 0.25], [0.0, 0.0, 1.0]])
