@@ -462,7 +462,8 @@ def predict_face_slave(d: ContactDirection, s: int, g: ContactNodes):
         f = d.candidates[s, j]
         # |x_face − p| ≥ |centre − p| − reach: a face that cannot be closer is not projected (the reach, centre to
         # farthest node in the reference shape, grows by at most the strain: 5 % margin for small strains)
-        if wp.length(d.face_centre[f] - (origin + p)) - d.face_reach[f] > best:
+        bound = best + d.face_reach[f]
+        if wp.length_sq(d.face_centre[f] - (origin + p)) > bound * bound:  # |centre − p| > best + reach, no sqrt
             continue
         face = d.faces[f]
         quad = d.face_is_quad[f]
