@@ -364,3 +364,20 @@ def test_small_sliding_beyond_its_limit_is_reported(caplog):
         result = sim.run(t_end=1e-3)
     assert result.contact_stats["small_sliding_exceeded"] > 0
     assert any("small-sliding assumption no longer holds" in r.getMessage() for r in caplog.records)
+
+
+@pytest.mark.parametrize("case", ["breathing", "sliding-small"])
+def test_device_readback_path_equals_host_views(case):
+    """On a GPU the contact statistics come back as copies (no host views): that path, forced on the CPU, runs the
+    same increments, captured runs and small-sliding bookkeeping as the views the CPU uses."""
+    build = {"breathing": lambda: delaminated_cantilever()[0].finalize("cpu"),
+             "sliding-small": lambda: sliding_layers("small")}[case]
+    runs = []
+    for views in (True, False):
+        sim = wc.Simulation(build(), history_interval=5e-6, energy_interval=2e-5, progress=False)
+        if not views:
+            sim.solver.contact._views = None
+        result = sim.run(t_end=5e-4)
+        runs.append((sim.state.u.numpy().copy(), result.contact_stats, result.max_penetration))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1] == runs[1][1] and runs[0][2] == runs[1][2]
