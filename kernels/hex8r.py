@@ -52,6 +52,21 @@ def scale_columns(A: wp.mat33, d: wp.vec3) -> wp.mat33:
 
 
 @wp.func
+def add_to_nodes(f: wp.array(dtype=wp.vec3), n0: int, n1: int, n2: int, n3: int, n4: int, n5: int, n6: int,
+                 n7: int, f0: wp.vec3, f1: wp.vec3, f2: wp.vec3, f3: wp.vec3, f4: wp.vec3, f5: wp.vec3, f6: wp.vec3,
+                 f7: wp.vec3):
+    """Scatter one element's eight nodal forces (atomically: elements share nodes)."""
+    wp.atomic_add(f, n0, f0)
+    wp.atomic_add(f, n1, f1)
+    wp.atomic_add(f, n2, f2)
+    wp.atomic_add(f, n3, f3)
+    wp.atomic_add(f, n4, f4)
+    wp.atomic_add(f, n5, f5)
+    wp.atomic_add(f, n6, f6)
+    wp.atomic_add(f, n7, f7)
+
+
+@wp.func
 def node_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, p3: wp.vec3, p4: wp.vec3, p5: wp.vec3, p6: wp.vec3,
                  p7: wp.vec3):
     """Moments Σ_I s_I p_I of eight node values (VTK order) over the sign patterns of the reference nodes.
@@ -268,28 +283,14 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
             else:
                 P = B * sigma
             f0, f1, f2, f3, f4, f5, f6, f7 = node_values(P[0], P[1], P[2], hq0, hq1, hq2, hq3)
-            wp.atomic_add(f_int, n0, f0)
-            wp.atomic_add(f_int, n1, f1)
-            wp.atomic_add(f_int, n2, f2)
-            wp.atomic_add(f_int, n3, f3)
-            wp.atomic_add(f_int, n4, f4)
-            wp.atomic_add(f_int, n5, f5)
-            wp.atomic_add(f_int, n6, f6)
-            wp.atomic_add(f_int, n7, f7)
+            add_to_nodes(f_int, n0, n1, n2, n3, n4, n5, n6, n7, f0, f1, f2, f3, f4, f5, f6, f7)
             if wp.static(need_velocity):
                 if wp.static(axis_aligned):
                     Pd = wp.transpose(scale_columns(sigma_d, Bd))
                 else:
                     Pd = B * sigma_d
                 d0, d1, d2, d3, d4, d5, d6, d7 = node_values(Pd[0], Pd[1], Pd[2], dq0, dq1, dq2, dq3)
-                wp.atomic_add(f_damp, n0, d0)
-                wp.atomic_add(f_damp, n1, d1)
-                wp.atomic_add(f_damp, n2, d2)
-                wp.atomic_add(f_damp, n3, d3)
-                wp.atomic_add(f_damp, n4, d4)
-                wp.atomic_add(f_damp, n5, d5)
-                wp.atomic_add(f_damp, n6, d6)
-                wp.atomic_add(f_damp, n7, d7)
+                add_to_nodes(f_damp, n0, n1, n2, n3, n4, n5, n6, n7, d0, d1, d2, d3, d4, d5, d6, d7)
         else:
             for I in range(8):
                 node = elem_nodes[e, I]
