@@ -570,6 +570,33 @@ def find_mirror_slave(d: ContactDirection, m: ContactDirection, s: int):
 
 
 @wp.func
+def pair_mirror_normals(d: ContactDirection, m: ContactDirection, s: int, g: ContactNodes):
+    """Balanced weighting: constraint s and its mirror (when each is the other's) describe the same gap from the two
+    faces; they take one normal, the mean of their faces' (n_s − n_p normalised, −n for the mirror). Two faces'
+    normals differ by the curvature over an element (0.1° in a bending beam), and two constraints on one node pair
+    at such an angle make the Jacobi passes all but stall; with one normal they act as one constraint."""
+    p = d.c_partner[s]
+    if p < 0:
+        return
+    if m.c_partner[p] != s:
+        return
+    n = wp.normalize(d.c_normal[s] - m.c_normal[p])
+    d.c_normal[s] = n
+    m.c_normal[p] = -n
+    node = d.slaves[s]
+    d.c_w[s] = constraint_inverse_mass(node, d.c_face[s], d.c_weight[s], n, g.inv_mass)
+    m.c_w[p] = constraint_inverse_mass(m.slaves[p], m.c_face[p], m.c_weight[p], -n, g.inv_mass)
+    # the predicted gap along the new normal: make sure the passes run if it penetrates now
+    face = d.c_face[s]
+    origin = g.x0[node]
+    xa, xb, xc, xd = face_nodes(face, origin, g)
+    w = d.c_weight[s]
+    delta = wp.dot(w[0] * xa + w[1] * xb + w[2] * xc + w[3] * xd - g.u[node], n) - d.c_gap[s]
+    if delta > 0.0 and g.istats[ISTAT_ACTIVE] == 0:
+        g.istats[ISTAT_ACTIVE] = 1
+
+
+@wp.func
 def constraint_partition(d: ContactDirection, m: ContactDirection, s: int) -> wp.float32:
     """The share of the correction this constraint applies: the direction's partition (½ balanced) while its mirror
     also pushes, all of it otherwise — the average of the two faces' corrections then closes the gap either way."""
@@ -752,6 +779,11 @@ def find_mirror_constraints(d: ContactDirection, m: ContactDirection):
 
 
 @wp.kernel
+def pair_contact_normals(d: ContactDirection, m: ContactDirection, g: ContactNodes):
+    pair_mirror_normals(d, m, wp.tid(), g)
+
+
+@wp.kernel
 def correct_contact_normal(d: ContactDirection, m: ContactDirection, g: ContactNodes):
     normal_pass_slave(d, m, wp.tid(), g)
 
@@ -826,6 +858,12 @@ def contact_increment(
             m = dirs[d.mirror]
             for s in range(d.count):
                 find_mirror_slave(d, m, s)
+    for k in range(n_dirs):
+        d = dirs[k]
+        if d.mirror > k:
+            m = dirs[d.mirror]
+            for s in range(d.count):
+                pair_mirror_normals(d, m, s, g)
     n_nodes = g.nodes.shape[0]
     if g.istats[ISTAT_ACTIVE] == 0:
         if energy_on != 0:  # the work done by contact so far still belongs in the balance

@@ -397,7 +397,7 @@ class ContactSystem:
         self._reset = cmd(kc.reset_contact_stats, max(kc.STAT_STEP_SLOTS, kc.ISTAT_STEP_SLOTS), [g])
         self._reset_residual = cmd(kc.reset_contact_residual, 1, [g])
         self._predict_cmds, self._normal_cmds, self._friction_cmds, self._penalty_cmds = [], [], [], []
-        self._partition_cmds = []
+        self._partition_cmds, self._pair_cmds = [], []
         for dr in self.directions:
             mirror = (dr.mirror or dr).struct
             if dr.faces is not None:
@@ -405,6 +405,8 @@ class ContactSystem:
             self._predict_cmds.append(cmd(kc.predict_contact, dr.count, [dr.struct, g]))
             if dr.mirror is not None:
                 self._partition_cmds.append(cmd(kc.find_mirror_constraints, dr.count, [dr.struct, mirror]))
+            if dr.mirror is not None and self.directions.index(dr.mirror) > self.directions.index(dr):
+                self._pair_cmds.append(cmd(kc.pair_contact_normals, dr.count, [dr.struct, mirror, g]))
             self._normal_cmds.append(cmd(kc.correct_contact_normal, dr.count, [dr.struct, mirror, g]))
             if dr.settings.mu > 0:
                 self._friction_cmds.append(cmd(kc.correct_contact_friction, dr.count, [dr.struct, mirror, g]))
@@ -429,6 +431,8 @@ class ContactSystem:
         for c in self._predict_cmds:
             c.launch()
         for c in self._partition_cmds:
+            c.launch()
+        for c in self._pair_cmds:  # after every direction's partition: each pair once
             c.launch()
         return self._read_stats()
 
