@@ -42,7 +42,7 @@ MALFORMED = [
     ("[contact]", "[contakt]", ["contakt", "unknown key", "did you mean 'contact'"]),
     ("mu = 0.3", "mu = -0.3", ["contact.mu", "must be ≥ 0"]),
     ('method = "kinematic"', 'method = "lagrange"', ["contact.method", "'lagrange' is not one of"]),
-    ('sliding = "finite"', 'sliding = "slide"', ["contact.sliding", "'slide' is not one of"]),
+    ('sliding = "small"', 'sliding = "slide"', ["contact.sliding", "'slide' is not one of"]),
     ('type = "hex8i"', 'type = "hex20"', ["element.type", "'hex20' is not one of"]),
     ("duration = 1.0e-4", "duraton = 1.0e-4", ["load[0].amplitude.duraton", "unknown key"]),
     ('amplitude = { type = "half_sine", duration = 1.0e-4 }', 'amplitude = { type = "half_sine" }',
