@@ -381,3 +381,19 @@ def test_device_readback_path_equals_host_views(case):
         runs.append((sim.state.u.numpy().copy(), result.contact_stats, result.max_penetration))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     assert runs[0][1] == runs[1][1] and runs[0][2] == runs[1][2]
+
+
+def test_mirror_pairs_converge_on_the_bending_sandwich():
+    """Balanced weighting on the headline sandwich (small sliding): a constraint and its mirror take one normal, so
+    two faces bent to 0.04–0.1° apart do not stall the passes — with a normal each, increments 3823 and 4102 of
+    this run stopped at the 50-pass cap with the residual flat at 1.3–1.6e-6 of the face size."""
+    from warpcrack.scene import build_scene, load_scene
+
+    scene = load_scene(os.path.join(ROOT, "examples", "scenes", "sandwich_delamination.toml"))
+    assert scene.data["contact"]["sliding"] == "small"
+    sim = wc.Simulation(build_scene(scene).model, history_sets=["sensor_tip"], history_interval=2e-5,
+                        energy_interval=1e-4, progress=False)
+    result = sim.run(t_end=1.6e-3)
+    assert result.contact["active"].max() > 0
+    assert result.contact_stats["nonconverged"] == 0
+    assert result.max_penetration < GAP_TOL * 0.0025
