@@ -17,7 +17,10 @@ timeout 60 python3 benchmarks/throughput.py --device cuda:0 --elements hex8i --s
     --json "$OUT/throughput_cuda_hex8i.json" 2>&1 | tail -6 | tee -a "$OUT/throughput_cuda.txt"
 timeout 90 python3 benchmarks/throughput.py --device cpu --elements hex8r --sizes 100000 \
     --json "$OUT/throughput_cpu.json" 2>&1 | tail -6 | tee "$OUT/throughput_cpu.txt"
-# the headline scene on the GPU (default size) and the contact overhead there
+# contact cost per step on the GPU (launch per phase there), both formulations
+timeout 90 python3 benchmarks/contact_overhead.py --device cuda:0 --steps 500 --fractions 0.2 \
+    --json "$OUT/contact_overhead_cuda.json" 2>&1 | tail -5 | tee "$OUT/contact_overhead_cuda.txt"
+# the headline scene on the GPU (default size)
 timeout 150 python3 -m warpcrack.cli run examples/scenes/sandwich_delamination.toml --device cuda:0 \
     --out "$OUT/headline_cuda" --no-progress 2>&1 | tail -8 | tee "$OUT/headline_cuda.txt"
 echo "gpu_check done: $OUT"
