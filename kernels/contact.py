@@ -177,6 +177,18 @@ def project_on_face(p: wp.vec3, x_a: wp.vec3, x_b: wp.vec3, x_c: wp.vec3, x_d: w
     return w, wp.normalize(wp.cross(t_xi, t_eta))
 
 
+@wp.func
+def face_centroid(face: wp.vec4i, x0: wp.array(dtype=wp.vec3), u: wp.array(dtype=wp.vec3)) -> wp.vec3:
+    """Current centroid of a face (−1 padded: triangles average three nodes)."""
+    c = wp.vec3(0.0)
+    count = int(0)
+    for k in range(4):
+        if face[k] >= 0:
+            c += x0[face[k]] + u[face[k]]
+            count += 1
+    return c / wp.float32(count)
+
+
 @wp.kernel
 def eval_face_centroids(
     # Model:
@@ -189,14 +201,7 @@ def eval_face_centroids(
 ):
     """Current centroid of each master face (the points the hash grid holds)."""
     f = wp.tid()
-    face = faces[f]
-    c = wp.vec3(0.0)
-    count = int(0)
-    for k in range(4):
-        if face[k] >= 0:
-            c += x0[face[k]] + u[face[k]]
-            count += 1
-    centroids[f] = c / wp.float32(count)
+    centroids[f] = face_centroid(faces[f], x0, u)
 
 
 @wp.func
@@ -505,14 +510,7 @@ def predict_face_slave(d: ContactDirection, s: int, g: ContactNodes):
 @wp.func
 def update_face_centre(d: ContactDirection, f: int, g: ContactNodes):
     """Centroid of master face f in the predicted configuration (for the projection bound of predict_face_slave)."""
-    face = d.faces[f]
-    c = wp.vec3(0.0)
-    count = int(0)
-    for k in range(4):
-        if face[k] >= 0:
-            c += g.x0[face[k]] + g.u[face[k]]
-            count += 1
-    d.face_centre[f] = c / wp.float32(count)
+    d.face_centre[f] = face_centroid(d.faces[f], g.x0, g.u)
 
 
 @wp.func

@@ -5,8 +5,8 @@ so a structured mesh stores a handful of 24×24 matrices. They are kept in float
 f_int,e = K_e u_e; Rayleigh β adds β K_e v_e to the damping force and linear bulk viscosity adds c_b ε̇_vol b_I
 with the element's mean gradient b.
 
-K_e is stored by columns in blocks of four rows (``stiffness_columns``) and the product is accumulated column by
-column, f += K_:c u_c, in float64: twelve independent 4-row accumulators (six row blocks × even/odd columns)
+K_e is stored by columns in blocks of four rows (``warpcrack.model.stiffness_columns``) and the product is
+accumulated column by column, f += K_:c u_c, in float64: twelve independent 4-row accumulators (six row blocks × even/odd columns)
 instead of one dependency chain per row, so the loop runs at the FMA throughput rather than its latency (hex8i,
 10k elements: 156 → 90 ns per element on this CPU; tet4 37 → 28).
 """
@@ -18,15 +18,6 @@ import warp as wp
 from . import MODULE_OPTIONS
 
 wp.set_module_options(MODULE_OPTIONS)
-
-
-def stiffness_columns(K, device=None) -> wp.array:
-    """Device array (S, n, n/4) of vec4d: column c of each K_e (S, n, n) as n/4 consecutive 4-vectors."""
-    import numpy as np
-
-    K = np.asarray(K, dtype=np.float64)
-    columns = np.ascontiguousarray(np.swapaxes(K, 1, 2)).reshape(K.shape[0], K.shape[1], K.shape[2] // 4, 4)
-    return wp.array(columns, dtype=wp.vec4d, device=device)
 
 
 @functools.cache

@@ -314,6 +314,18 @@ class ContactSystem:
         """(stats, istats) as numpy arrays (views on the CPU, copies from a GPU)."""
         return self._views if self._views is not None else (self.stats.numpy(), self.istats.numpy())
 
+    def _zero_slots(self, stat_slots, istat_slots) -> None:
+        """Zero chosen statistics slots: in place through the CPU views, by a copy back from a GPU."""
+        for array, slots, view in ((self.stats, stat_slots, 0), (self.istats, istat_slots, 1)):
+            if not slots:
+                continue
+            if self._views is not None:
+                self._views[view][list(slots)] = 0
+            else:
+                host = array.numpy()
+                host[list(slots)] = 0
+                array.assign(host)
+
     # --- what the last increment did (read from the device statistics on demand after a fused increment) -------
     def _settle(self) -> None:
         if not self._unread:
@@ -398,14 +410,14 @@ class ContactSystem:
         self._reset_residual = cmd(kc.reset_contact_residual, 1, [g])
         self._predict_cmds, self._normal_cmds, self._friction_cmds, self._penalty_cmds = [], [], [], []
         self._partition_cmds, self._pair_cmds = [], []
-        for dr in self.directions:
+        for k, dr in enumerate(self.directions):
             mirror = (dr.mirror or dr).struct
             if dr.faces is not None:
                 self._predict_cmds.append(cmd(kc.eval_contact_face_centres, dr.faces.shape[0], [dr.struct, g]))
             self._predict_cmds.append(cmd(kc.predict_contact, dr.count, [dr.struct, g]))
             if dr.mirror is not None:
                 self._partition_cmds.append(cmd(kc.find_mirror_constraints, dr.count, [dr.struct, mirror]))
-            if dr.mirror is not None and self.directions.index(dr.mirror) > self.directions.index(dr):
+            if dr.struct.mirror > k:  # each balanced pair once, after both partitions
                 self._pair_cmds.append(cmd(kc.pair_contact_normals, dr.count, [dr.struct, mirror, g]))
             self._normal_cmds.append(cmd(kc.correct_contact_normal, dr.count, [dr.struct, mirror, g]))
             if dr.settings.mu > 0:
@@ -525,16 +537,7 @@ class ContactSystem:
         """Before a captured run is recorded or replayed: fresh candidates if due, zeroed run statistics."""
         if self._stale:
             self.rebuild(self.state.u)
-        stats, istats = self._read_stats()
-        if self._views is not None:
-            stats[kc.STAT_STALE_RUN] = stats[kc.STAT_RESIDUAL_RUN] = 0.0
-            istats[kc.ISTAT_NONCONVERGED_RUN] = 0
-        else:
-            st, ist = stats.copy(), istats.copy()
-            st[kc.STAT_STALE_RUN] = st[kc.STAT_RESIDUAL_RUN] = 0.0
-            ist[kc.ISTAT_NONCONVERGED_RUN] = 0
-            self.stats.assign(st)
-            self.istats.assign(ist)
+        self._zero_slots((kc.STAT_STALE_RUN, kc.STAT_RESIDUAL_RUN), (kc.ISTAT_NONCONVERGED_RUN,))
 
     def end_captured(self) -> float:
         """After a captured run: count its non-converged increments, rebuild the candidates if the run went past
@@ -569,12 +572,7 @@ class ContactSystem:
             log.warning("contact (sliding='small'): a slave node is more than %.0f %% of its face size away from the "
                         "point it was paired with in the first increment; the small-sliding assumption no longer "
                         "holds. Use sliding='finite' for this scene.", 100.0 * float(kc.SMALL_SLIDING_LIMIT))
-        if self._views is not None:
-            istats[kc.ISTAT_SLID] = 0
-        else:
-            ist = istats.copy()
-            ist[kc.ISTAT_SLID] = 0
-            self.istats.assign(ist)
+        self._zero_slots((), (kc.ISTAT_SLID,))
 
     # --- penalty -------------------------------------------------------------------------------------------
     def penalty_force(self, energy: bool) -> None:

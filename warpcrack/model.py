@@ -937,6 +937,14 @@ def _prepare_block(b: ElementBlock, coords: np.ndarray, model: Model):
     return m_shape[inverse], b.shape_dt[inverse]
 
 
+def stiffness_columns(K) -> wp.array:
+    """Device layout of stored K_e (S, n, n) for ``kernels.stored_stiffness``: (S, n, n/4) vec4d, column c of each
+    K_e as n/4 consecutive 4-vectors."""
+    K = np.asarray(K, dtype=np.float64)
+    columns = np.ascontiguousarray(np.swapaxes(K, 1, 2)).reshape(K.shape[0], K.shape[1], K.shape[2] // 4, 4)
+    return wp.array(columns, dtype=wp.vec4d)
+
+
 def _upload_model(model, blocks, mass, mask, bc_vel, bc_amp, v0):
     f32 = np.float32
     model.x0 = wp.array(model.coords.astype(f32), dtype=wp.vec3)
@@ -945,7 +953,6 @@ def _upload_model(model, blocks, mass, mask, bc_vel, bc_amp, v0):
     model.bc_velocity = wp.array(bc_vel.astype(f32), dtype=wp.vec3)
     model.bc_amplitude = wp.array(bc_amp, dtype=wp.int32)
     from .kernels.hex8r import mat66
-    from .kernels.stored_stiffness import stiffness_columns
 
     for b in blocks:
         s = b._shape_data
