@@ -9,8 +9,10 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import warp as wp
 
-__all__ = ["Amplitude", "Constant", "Step", "HalfSine", "Triangle", "SmoothStep", "Tabular", "LoadError"]
+__all__ = ["Amplitude", "Constant", "Step", "HalfSine", "Triangle", "SmoothStep", "Tabular", "LoadError", "Control",
+           "build_control"]
 
 
 class LoadError(ValueError):
@@ -166,3 +168,75 @@ class Tabular(Amplitude):
 
     def evaluate(self, t):
         return np.interp(np.asarray(t, dtype=float), self.times, self.values)
+
+
+@dataclasses.dataclass
+class Control:
+    """Loads at time t (DESIGN §2.2): nodal loads with amplitude curves, evaluated in the update kernel.
+
+    Attributes:
+        load_offsets: CSR row offsets by node into the load entries, shape [node_count + 1].
+        load_force: Force of each load entry at amplitude 1 [N], shape [entry_count], vec3.
+        load_amplitude: Amplitude index of each entry (−1: constant), shape [entry_count].
+        amp_kind, amp_params: Amplitude curve kinds and parameters, shapes [amp_count], [amp_count, 4].
+        table_t, table_v: Concatenated tabular amplitude points [s], [-].
+        amplitudes: The host-side amplitude objects, by index.
+    """
+
+    load_offsets: wp.array
+    load_force: wp.array
+    load_amplitude: wp.array
+    amp_kind: wp.array
+    amp_params: wp.array
+    table_t: wp.array
+    table_v: wp.array
+    amplitudes: list
+    loads: list
+
+    def external_force(self, t: float, node_count: int) -> np.ndarray:
+        """Host-side f_ext(t) [N], shape (node_count, 3) (for checks and post-processing)."""
+        f = np.zeros((node_count, 3))
+        for nodes, force, amp in self.loads:
+            scale = 1.0 if amp < 0 else float(self.amplitudes[amp].evaluate(t))
+            np.add.at(f, nodes, force * scale)
+        return f
+
+
+def build_control(n, entries_node, entries_force, entries_amp, amplitudes, loads) -> Control:
+    """Control of ``n`` nodes from the load entries (node, force at amplitude 1, amplitude index) and the amplitude
+    curves: the entries sorted into CSR rows by node, the curves' kinds, parameters and tables packed for the device."""
+    if entries_node:
+        node = np.concatenate(entries_node)
+        force = np.concatenate(entries_force)
+        amp = np.concatenate(entries_amp)
+    else:
+        node = np.zeros(0, dtype=np.int64)
+        force = np.zeros((0, 3))
+        amp = np.zeros(0, dtype=np.int32)
+    order = np.argsort(node, kind="stable")
+    offsets = np.zeros(n + 1, dtype=np.int32)
+    np.add.at(offsets, node + 1, 1)
+    offsets = np.cumsum(offsets).astype(np.int32)
+    kinds = np.array([a.kind for a in amplitudes] or [0], dtype=np.int32)
+    params = np.zeros((max(len(amplitudes), 1), 4))
+    tt, tv = [0.0], [0.0]
+    for k, a in enumerate(amplitudes):
+        table = a.table()
+        if table is not None:
+            params[k, :2] = (len(tt), len(table[0]))
+            tt.extend(table[0].tolist())
+            tv.extend(table[1].tolist())
+        else:
+            p = a.params()
+            params[k, :len(p)] = p
+    return Control(
+        load_offsets=wp.array(offsets, dtype=wp.int32),
+        load_force=wp.array(force[order].astype(np.float32).reshape(-1, 3), dtype=wp.vec3),
+        load_amplitude=wp.array(amp[order], dtype=wp.int32),
+        amp_kind=wp.array(kinds, dtype=wp.int32),
+        amp_params=wp.array(params, dtype=wp.float64),
+        table_t=wp.array(np.asarray(tt), dtype=wp.float64),
+        table_v=wp.array(np.asarray(tv), dtype=wp.float64),
+        amplitudes=amplitudes,
+        loads=loads,
+    )

@@ -1,4 +1,4 @@
-"""Model (time-invariant, on one device), State (per step) and Control (loads), built by ``ModelBuilder``.
+"""Model (time-invariant, on one device) and State (per step), built by ``ModelBuilder``; Control is in loads.
 
 DESIGN §2.2: a builder turns numpy arrays (from gmsh/meshio or by hand) into a Model with a single
 ``finalize(device)``, the one place where data moves to the device.
@@ -14,7 +14,7 @@ import numpy as np
 import warp as wp
 
 from . import elements as el
-from .loads import Amplitude, Constant, LoadError
+from .loads import Amplitude, Constant, Control, LoadError, build_control
 from .materials import Isotropic, MaterialError, Orthotropic, max_wave_speed, rotate_stiffness
 
 __all__ = ["ModelBuilder", "Model", "State", "Control", "ElementBlock", "ModelError"]
@@ -105,38 +105,6 @@ class ElementBlock:
     @property
     def type(self) -> el.ElementType:
         return el.element_type(self.kind)
-
-
-@dataclasses.dataclass
-class Control:
-    """Loads at time t (DESIGN §2.2): nodal loads with amplitude curves, evaluated in the update kernel.
-
-    Attributes:
-        load_offsets: CSR row offsets by node into the load entries, shape [node_count + 1].
-        load_force: Force of each load entry at amplitude 1 [N], shape [entry_count], vec3.
-        load_amplitude: Amplitude index of each entry (−1: constant), shape [entry_count].
-        amp_kind, amp_params: Amplitude curve kinds and parameters, shapes [amp_count], [amp_count, 4].
-        table_t, table_v: Concatenated tabular amplitude points [s], [-].
-        amplitudes: The host-side amplitude objects, by index.
-    """
-
-    load_offsets: wp.array
-    load_force: wp.array
-    load_amplitude: wp.array
-    amp_kind: wp.array
-    amp_params: wp.array
-    table_t: wp.array
-    table_v: wp.array
-    amplitudes: list
-    loads: list
-
-    def external_force(self, t: float, node_count: int) -> np.ndarray:
-        """Host-side f_ext(t) [N], shape (node_count, 3) (for checks and post-processing)."""
-        f = np.zeros((node_count, 3))
-        for nodes, force, amp in self.loads:
-            scale = 1.0 if amp < 0 else float(self.amplitudes[amp].evaluate(t))
-            np.add.at(f, nodes, force * scale)
-        return f
 
 
 class State:
@@ -689,7 +657,7 @@ class ModelBuilder:
 
         with wp.ScopedDevice(model.device):
             _upload_model(model, self.blocks, mass, mask, bc_vel, bc_amp, v0)
-            model.control = _build_control(model, n, entries_node, entries_force, entries_amp, amplitudes, loads)
+            model.control = build_control(n, entries_node, entries_force, entries_amp, amplitudes, loads)
         log.info("model: %d nodes, %d elements, stable Δt %.4g s (%s)", n, model.element_count, model.stable_dt,
                  model.describe_element(model.critical_element))
         return model
@@ -984,41 +952,3 @@ def _upload_model(model, blocks, mass, mask, bc_vel, bc_amp, v0):
         b.device_arrays = d
         del b._shape_data
     model.initial_velocity = v0
-
-
-def _build_control(model, n, entries_node, entries_force, entries_amp, amplitudes, loads) -> Control:
-    if entries_node:
-        node = np.concatenate(entries_node)
-        force = np.concatenate(entries_force)
-        amp = np.concatenate(entries_amp)
-    else:
-        node = np.zeros(0, dtype=np.int64)
-        force = np.zeros((0, 3))
-        amp = np.zeros(0, dtype=np.int32)
-    order = np.argsort(node, kind="stable")
-    offsets = np.zeros(n + 1, dtype=np.int32)
-    np.add.at(offsets, node + 1, 1)
-    offsets = np.cumsum(offsets).astype(np.int32)
-    kinds = np.array([a.kind for a in amplitudes] or [0], dtype=np.int32)
-    params = np.zeros((max(len(amplitudes), 1), 4))
-    tt, tv = [0.0], [0.0]
-    for k, a in enumerate(amplitudes):
-        table = a.table()
-        if table is not None:
-            params[k, :2] = (len(tt), len(table[0]))
-            tt.extend(table[0].tolist())
-            tv.extend(table[1].tolist())
-        else:
-            p = a.params()
-            params[k, :len(p)] = p
-    return Control(
-        load_offsets=wp.array(offsets, dtype=wp.int32),
-        load_force=wp.array(force[order].astype(np.float32).reshape(-1, 3), dtype=wp.vec3),
-        load_amplitude=wp.array(amp[order], dtype=wp.int32),
-        amp_kind=wp.array(kinds, dtype=wp.int32),
-        amp_params=wp.array(params, dtype=wp.float64),
-        table_t=wp.array(np.asarray(tt), dtype=wp.float64),
-        table_v=wp.array(np.asarray(tv), dtype=wp.float64),
-        amplitudes=amplitudes,
-        loads=loads,
-    )
