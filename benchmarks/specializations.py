@@ -1,4 +1,4 @@
-"""Skip what a scene does not need (DESIGN §2.4): the cost of each specialisation, measured on and off.
+"""Skip what a scene does not need (docs/architecture.md §2.4): the cost of each specialisation, measured on and off.
 
 Each row times the same model two ways in one invocation, one at a time: the specialised build (what warpcrack
 does) and the general one (what it would cost without the specialisation), and prints the ratio general/specialised.

@@ -7,13 +7,13 @@ The cantilever is that of ``examples/cantilever.py`` (L = 0.3 m, b = 0.02 m, h =
 Frequencies. f1 and f2 of every case are the modal frequencies of its mesh (eigsh on warpcrack's own stiffness
 and lumped mass, ``warpcrack.modal.modal_analysis``; vertical bending = the modes whose Σu_z² share is > 0.6).
 The FFT peaks of the explicit transient equal the modal frequencies of the same mesh to within a bin
-(VERIFICATION rung 7, tested in tests/test_cantilever.py), so the modal value *is* the frequency the transient
+(docs/verification.md rung 7, tested in tests/test_cantilever.py), so the modal value *is* the frequency the transient
 would give, and the transient is run here only to time it. Errors are relative, signed (f − f_ref)/f_ref:
 
 - ``f1_error``, ``f2_error``: against the converged value, the finest hex8i mesh run (240×8×8; 120×4×4 with
   ``--quick``), whose own error is estimated by Richardson extrapolation from the next-coarser hex8i mesh;
-- ``f1_error_vs_euler_bernoulli``: against Euler–Bernoulli (92.835 Hz, 581.79 Hz; VERIFICATION rung 6), which a
-  3-D solid does not converge to exactly (shear, Poisson and width effects: about +0.2 % on f1).
+- ``f1_error_vs_euler_bernoulli``: against Euler–Bernoulli (92.835 Hz, 581.79 Hz; docs/verification.md rung 6),
+  which a 3-D solid does not converge to exactly (shear, Poisson and width effects: about +0.2 % on f1).
 
 Times (one thread everywhere: Warp's CPU backend runs kernels serially; numpy/scipy and ccx are held to one
 thread through OMP_NUM_THREADS=1 and the like). Each is measured twice over: wall clock (``wall_*``) and CPU time
@@ -542,7 +542,7 @@ def main(argv=None):
               f"(Richardson from {mesh_name(coarse_n)}: {richardson['f1_hz']:.3f}, {richardson['f2_hz']:.2f} Hz); "
               f"Euler–Bernoulli {cantilever.euler_bernoulli_hz(0):.3f}, {cantilever.euler_bernoulli_hz(1):.2f} Hz")
         print(f"time to resolve the spectrum: T = 1/(0.01·f1) = {T_resolve:.4f} s simulated × seconds per simulated "
-              "second; frequencies are the modal ones of each mesh (= the transient's, VERIFICATION rung 7)")
+              "second; frequencies are the modal ones of each mesh (= the transient's, docs/verification.md rung 7)")
         cases = [(e, n) for e in elements for n in meshes[e]]
         if ref_timed:
             cases.append((ref_element, ref_mesh))
@@ -622,7 +622,7 @@ def main(argv=None):
 
 def notes(records, use_ccx):
     out = ["frequencies are modal (eigsh) frequencies of each mesh; the transient gives the same within an FFT bin "
-           "(VERIFICATION rung 7), so it is run only for its time"]
+           "(docs/verification.md rung 7), so it is run only for its time"]
     if not use_ccx:
         return out
     out.append("CalculiX runs with OMP_NUM_THREADS=1 (and CCX_NPROC_*=1); its *FREQUENCY uses the consistent mass "

@@ -1,4 +1,4 @@
-"""Elastic bar striking a rigid wall (VERIFICATION rung 14), kinematic contact against a rigid plane.
+"""Elastic bar striking a rigid wall (docs/verification.md rung 14), kinematic contact against a rigid plane.
 
 L = 0.2 m, square section 0.02 m, E = 200 GPa, ν = 0.3, ρ = 8000 kg/m³, lateral displacements constrained (so the
 wave speed is c_p = √(E(1−ν)/(ρ(1+ν)(1−2ν))) = 5801 m/s), initial gap 2 mm, v₀ = 100 m/s toward the wall.

@@ -1,4 +1,4 @@
-"""Steel cantilever struck at the tip: Euler–Bernoulli vs modal vs transient frequencies (VERIFICATION 6, 7).
+"""Steel cantilever struck at the tip: Euler–Bernoulli vs modal vs transient (docs/verification.md rungs 6, 7).
 
 L = 0.3 m, b = 0.02 m, h = 0.01 m, E = 210 GPa, ν = 0.3, ρ = 7850 kg/m³, clamped at x = 0, a short half-sine force
 pulse in −z on the tip face. Prints f1, f2 (vertical bending) from Euler–Bernoulli, from the modal analysis of the

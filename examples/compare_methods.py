@@ -4,8 +4,8 @@ The method study behind warpcrack chose explicit dynamics with kinematic contact
 misbehave on a breathing crack: implicit Newmark (trapezoidal rule) with Lagrange-multiplier contact gave
 non-physical contact-force oscillations, and penalty contact with an explicit scheme needs a much smaller time step
 (and diverges at the kinematic one). This script runs the three methods on three scenes — the bar on a rigid wall
-(VERIFICATION rung 14), two bars colliding (rung 13) and the delaminated sandwich cantilever — and reports for each:
-completed or not, Δt, wall time, energy-balance error, max penetration and the contact-force oscillation
+(docs/verification.md rung 14), two bars colliding (rung 13) and the delaminated sandwich cantilever — and reports
+for each: completed or not, Δt, wall time, energy-balance error, max penetration and the contact-force oscillation
 (rms of the high-frequency part relative to the rms force). Plots: contact force histories and energy balance.
 
     python examples/compare_methods.py --json out.json

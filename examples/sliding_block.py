@@ -1,4 +1,4 @@
-"""Block sliding on a rigid plane with Coulomb friction (VERIFICATION rung 15).
+"""Block sliding on a rigid plane with Coulomb friction (docs/verification.md rung 15).
 
 A soft cube (side 10 mm) rests on the plane z = 0 under gravity and starts with v₀ along x. Analytic: it stops
 after d = v₀²/(2μg) at t = v₀/(μg). With ``--push P`` instead (no initial velocity) a tangential force P is applied

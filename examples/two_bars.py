@@ -1,4 +1,4 @@
-"""Two identical elastic bars colliding end to end (VERIFICATION rung 13), kinematic contact on a crack.
+"""Two identical elastic bars colliding end to end (docs/verification.md rung 13), kinematic contact on a crack.
 
 Each bar L = 0.1 m, section 0.01 × 0.01 m, E = 200 GPa, ν = 0.3, ρ = 8000 kg/m³, laterally constrained (so the
 wave speed is c_p). The pair is one mesh split by a crack through the whole section at x = L; the bars move toward

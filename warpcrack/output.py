@@ -109,8 +109,8 @@ class EnergyRecorder:
         self.max_error_so_far = 0.0
         self._file = None
         if path:
-            self._file = _open_output(path, append, "# warpcrack energy balance (DESIGN §1.9); energies in J, time "
-                                                    "in s\n" + ",".join(EnergyRecord.FIELDS) + "\n")
+            self._file = _open_output(path, append, "# warpcrack energy balance (docs/physics.md §1.9); energies in "
+                                                    "J, time in s\n" + ",".join(EnergyRecord.FIELDS) + "\n")
         self.path = path
 
     def evaluate(self, rec: EnergyRecord) -> float:
