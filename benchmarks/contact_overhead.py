@@ -90,8 +90,8 @@ def main(argv=None):
         times, runs = {}, {}
         for contact in (False, True):
             model, beam = build(fr, contact, args.nx, args.ny, args.mu, args.device, sliding)
-            sim = wc.Simulation(model, progress=False, history_sets=["sensor_tip"], history_interval=2e-5,
-                                energy_interval=1e-4)
+            sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["sensor_tip"], history_interval=2e-5,
+                                                          energy_interval=1e-4), progress=False)
             sim.run(t_end=1.5e-4)  # strike, then time the free vibration with a breathing crack
             times[contact] = time_steps(sim, args.steps, bare=True)
             runs[contact] = time_steps(sim, args.steps, bare=False)

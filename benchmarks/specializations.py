@@ -59,7 +59,8 @@ def beam(kind="hex8r", n=(100, 10, 10), material=STEEL, damping=None, orientatio
 def quiet(model, **kw):
     """No outputs, no energy, no checks (one history sample at the start unless given): the bare time loop."""
     kw.setdefault("history_interval", 1e9)
-    return wc.Simulation(model, progress=False, energy_interval=1e9, check_interval=10**9, **kw)
+    return wc.Simulation(model, outputs=wc.Outputs(energy_interval=1e9), checks=wc.Checks(interval=10**9),
+                         progress=False, **kw)
 
 
 def general_hex8r(model, keep_parallelepiped=False):
@@ -121,8 +122,9 @@ def main(argv=None):
         per_step(quiet(base, history_sets=["tip"], history_interval=50 * 0.9 * base.stable_dt), n),
         per_step(quiet(base, history_sets=["tip"], history_interval=None), n))
     row("energy/guard only every 20 steps (vs every step)",
-        per_step(wc.Simulation(base, progress=False, history_interval=1e9, energy_interval=1e9), n),
-        per_step(wc.Simulation(base, progress=False, history_interval=1e9, energy_interval=1e9, check_interval=1), n))
+        per_step(wc.Simulation(base, outputs=wc.Outputs(history_interval=1e9, energy_interval=1e9), progress=False), n),
+        per_step(wc.Simulation(base, outputs=wc.Outputs(history_interval=1e9, energy_interval=1e9),
+                               checks=wc.Checks(interval=1), progress=False), n))
     # recorded launches vs plain wp.launch: the per-launch Python cost, on a one-thread kernel
     from warpcrack.kernels.integrate import advance_clock
 

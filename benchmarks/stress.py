@@ -43,7 +43,8 @@ def dt_sweep(quick):
     steps = 5_000 if quick else 100_000
     rows = []
     for factor in (0.5, 0.8, 0.9, 0.95, 0.99, 1.01, 1.05, 1.1, 1.2):
-        sim = wc.Simulation(model, dt=factor * dt_true, force_dt=True, energy_interval=dt_true * 1000)
+        sim = wc.Simulation(model, dt=factor * dt_true, outputs=wc.Outputs(energy_interval=dt_true * 1000),
+                            force_dt=True)
         try:
             r = sim.run(steps=steps)
             rows.append({"factor": factor, "stable": True, "energy_balance_error": r.energy_balance_error})
@@ -75,7 +76,8 @@ def breathing(quick):
     built = build_scene(scene)
     model = built.model
     steps = 20_000 if quick else 1_000_000
-    sim = wc.Simulation(model, energy_interval=model.stable_dt * 0.9 * max(steps // 500, 1), progress=False)
+    sim = wc.Simulation(model, outputs=wc.Outputs(energy_interval=model.stable_dt * 0.9 * max(steps // 500, 1)),
+                        progress=False)
     t0 = time.perf_counter()
     r = sim.run(steps=steps)
     size = float(np.sqrt(np.min(_face_areas(model.coords, built.crack.plus_faces))))
@@ -100,7 +102,7 @@ def stiffness_ratio(quick):
                  [Layer(0.004, 1, "bottom", hard), Layer(0.004, 1, "core", soft), Layer(0.004, 1, "top", hard)])
     b.add_nodal_load("tip", total_force=(0, 0, -50.0), amplitude=wc.HalfSine(1e-4))
     model = b.finalize("cpu")
-    r = wc.Simulation(model, energy_interval=1e-5).run(t_end=2e-3 if quick else 2e-2)
+    r = wc.Simulation(model, outputs=wc.Outputs(energy_interval=1e-5)).run(t_end=2e-3 if quick else 2e-2)
     return {"steps": r.steps, "energy_balance_error": r.energy_balance_error, "dt_s": r.dt,
             "critical": model.describe_element(model.critical_element)}
 
@@ -117,7 +119,7 @@ def thin_elements(quick):
     model = b.finalize("cpu")
     f1 = float(bending_modes(modal_analysis(model, modes=4))[0])
     eb = cantilever.euler_bernoulli_hz(0, L=L, b=0.02, h=h)
-    r = wc.Simulation(model, energy_interval=1e-4).run(steps=5_000 if quick else 100_000)
+    r = wc.Simulation(model, outputs=wc.Outputs(energy_interval=1e-4)).run(steps=5_000 if quick else 100_000)
     return {"aspect_ratio": (L / n[0]) / (h / n[2]), "f1_modal_hz": f1, "f1_euler_bernoulli_hz": eb,
             "f1_error": f1 / eb - 1, "energy_balance_error": r.energy_balance_error, "steps": r.steps}
 
@@ -127,7 +129,7 @@ def one_element(quick):
     b.add_nodal_load("tip", total_force=(0, 0, -50.0), amplitude=wc.HalfSine(2e-4))
     model = b.finalize("cpu")
     f1 = float(bending_modes(modal_analysis(model, modes=4))[0])
-    r = wc.Simulation(model, energy_interval=1e-5).run(t_end=2e-3 if quick else 2e-2)
+    r = wc.Simulation(model, outputs=wc.Outputs(energy_interval=1e-5)).run(t_end=2e-3 if quick else 2e-2)
     e = r.energy
     stored = e["internal_J"] + e["hourglass_J"]
     share = float(np.max(e["hourglass_J"]) / np.max(stored))
@@ -140,7 +142,7 @@ def fast_impact(quick):
 
     v0 = 100 * bar_impact.V0
     model = bar_impact.build_model(nx=50 if quick else 200, v0=v0)
-    sim = wc.Simulation(model, energy_tolerance=None)
+    sim = wc.Simulation(model, checks=wc.Checks(energy_tolerance=None))
     r = sim.run(t_end=bar_impact.GAP / v0 + 1.2 * 2 * bar_impact.L / bar_impact.p_wave_speed())
     force = r.contact["normal_force_N"]
     return {"v0_mps": v0, "completed": True, "max_penetration_m": r.max_penetration,

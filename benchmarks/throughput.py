@@ -358,7 +358,7 @@ def step_overhead(kind: str, device, target_s: float) -> tuple[float, float]:
     """Wall time of one bare step on a 1-element model [s], launched one by one and replayed from captured
     graphs: the fixed Python and launch cost per step."""
     model = build_model(kind, 0.01, 0.01, 0.01, (1, 1, 1), device)
-    sim = wc.Simulation(model, check_interval=10**9, progress=False)
+    sim = wc.Simulation(model, checks=wc.Checks(interval=10**9), progress=False)
     steps, seconds = calibrated_best(warp_runner(sim, model.device), target_s, target_s * 2)
     g_steps, g_seconds = calibrated_best(graph_runner(sim, model.device), target_s, target_s * 2)
     return seconds / steps, g_seconds / g_steps
@@ -389,7 +389,7 @@ def measure(config: dict, device, target_s: float, jitter: float = 0.0, baseline
         return None
     t_build = time.perf_counter()
     model = build_model(kind, config["length"], config["width"], config["height"], cells, device, jitter=jitter)
-    sim = wc.Simulation(model, check_interval=10**9, progress=False)
+    sim = wc.Simulation(model, checks=wc.Checks(interval=10**9), progress=False)
     t_build = time.perf_counter() - t_build
     cap = MAX_CONFIG_S / (2 * REPEATS)
     steps, seconds = calibrated_best(warp_runner(sim, model.device), target_s, cap)

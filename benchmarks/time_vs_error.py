@@ -146,7 +146,8 @@ def pulse_table(duration=1e-4, points=21):
 
 def time_transient(model, target_s, repeats=2):
     """Seconds (wall and CPU) per simulated ms of the explicit transient (see the module docstring), Δt, steps."""
-    sim = wc.Simulation(model, progress=False, history_sets=["tip_top_centre"], history_interval=HISTORY_INTERVAL)
+    sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["tip_top_centre"], history_interval=HISTORY_INTERVAL),
+                        progress=False)
     # warm-up: kernels load (or compile), and the pulse's wave front crosses the beam (ahead of it the field
     # holds float32 subnormals, which make the first ~60 µs several times slower per step than the rest)
     sim.run(t_end=max(WARM_T, 20 * sim.dt))
@@ -187,7 +188,7 @@ def warpcrack_case(element, mesh_n, device, target_s, timed=True):
 
 def warpcrack_tip_history(model, t_end):
     """u_z of the tip sensor, every step, from 0 to t_end (for the check of ccx's explicit response)."""
-    sim = wc.Simulation(model, progress=False, history_sets=["tip_top_centre"])
+    sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["tip_top_centre"]), progress=False)
     result = sim.run(t_end=t_end + sim.dt)
     h = result.history["tip_top_centre"]
     return h["t"], h["u"][:, 2]

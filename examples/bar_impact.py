@@ -68,8 +68,8 @@ def contact_window(t, force, penetration=None, approach_speed=None):
 def run(nx=100, element="hex8r", device="cpu", out_dir=None, t_end=1.2e-4, method="kinematic", penalty=0.0,
         dt=None, force_dt=False):
     model = build_model(nx, element, device, method, penalty)
-    sim = wc.Simulation(model, dt=dt, force_dt=force_dt, output_dir=out_dir, history_sets=["xmax"],
-                        energy_tolerance=None)
+    sim = wc.Simulation(model, dt=dt, outputs=wc.Outputs(dir=out_dir, history_sets=["xmax"]),
+                        checks=wc.Checks(energy_tolerance=None), force_dt=force_dt)
     result = sim.run(t_end=t_end)
     c = result.contact
     t, force = c["t_s"], c["normal_force_N"]

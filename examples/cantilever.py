@@ -52,7 +52,7 @@ def run(element="hex8i", mesh_n=(60, 4, 2), device="cpu", t_end=0.1, out_dir=Non
     model, _ = build_model(element, mesh_n, device)
     modal = modal_analysis(model, modes=modes)
     vert = vertical_bending_modes(modal)
-    sim = wc.Simulation(model, history_sets=["tip"], history_interval=2e-5, output_dir=out_dir)
+    sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["tip"], history_interval=2e-5, dir=out_dir))
     result = sim.run(t_end=t_end)
     h = result.history["tip"]
     f, amp, bin_hz = amplitude_spectrum(h["t"], h["u"][:, 2])

@@ -92,11 +92,13 @@ def run_method(scene, method, out_dir, dt_kinematic=None):
     try:
         if method == "explicit-kinematic":
             model = scene["build"]("kinematic")
-            sim = wc.Simulation(model, output_dir=out_dir, energy_tolerance=None, progress=False)
+            sim = wc.Simulation(model, outputs=wc.Outputs(dir=out_dir), checks=wc.Checks(energy_tolerance=None),
+                                progress=False)
             result = sim.run(t_end=scene["t_end"])
         elif method == "explicit-penalty":
             model = scene["build"]("penalty", scene["penalty"])
-            sim = wc.Simulation(model, output_dir=out_dir, energy_tolerance=None, progress=False)
+            sim = wc.Simulation(model, outputs=wc.Outputs(dir=out_dir), checks=wc.Checks(energy_tolerance=None),
+                                progress=False)
             result = sim.run(t_end=scene["t_end"])
         else:
             model = scene["build"]("kinematic")

@@ -47,7 +47,7 @@ def run(mu=0.3, v0=0.5, push_ratio=0.0, t_end=None, device="cpu", out_dir=None):
     model = build_model(mu, v0 if not push_ratio else 0.0, push, device=device)
     t_stop = v0 / (mu * G)
     t_end = t_end or (1.25 * t_stop if not push_ratio else 0.05)
-    sim = wc.Simulation(model, history_sets=["zmin", "zmax"], history_interval=1e-4, output_dir=out_dir)
+    sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["zmin", "zmax"], history_interval=1e-4, dir=out_dir))
     result = sim.run(t_end=t_end)
     h = result.history["zmin"]
     t, ux, vx = h["t"], h["u"][:, 0], h["v"][:, 0]

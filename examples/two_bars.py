@@ -44,7 +44,7 @@ def run(nx=50, element="hex8r", device="cpu", out_dir=None, weighting="balanced"
     lam, mu = BAR.lame
     c = np.sqrt((lam + 2 * mu) / BAR.rho)
     duration = 2 * L / c
-    sim = wc.Simulation(model, history_sets=["left", "right"], output_dir=out_dir)
+    sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["left", "right"], dir=out_dir))
     result = sim.run(t_end=1.5 * duration)
     ct = result.contact
     t, force = ct["t_s"], ct["normal_force_N"]

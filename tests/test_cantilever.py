@@ -86,7 +86,8 @@ def test_explicit_mode_frequency_equals_modal(kind):
     builder.set_initial_velocity(modal.shapes[k] * 0.01 / np.abs(modal.shapes[k]).max())
     import warpcrack as wc
 
-    result = wc.Simulation(builder.finalize("cpu"), history_sets=["tip"]).run(t_end=4.0 / modal.frequencies_hz[k])
+    result = wc.Simulation(builder.finalize("cpu"), outputs=wc.Outputs(history_sets=["tip"])).run(
+        t_end=4.0 / modal.frequencies_hz[k])
     t, uz = result.history["tip"]["t"], result.history["tip"]["u"][:, 2]
     crossings = t[1:][np.diff(np.sign(uz)) != 0]
     f_explicit = 0.5 / np.mean(np.diff(crossings))

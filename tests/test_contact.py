@@ -259,7 +259,7 @@ def test_delamination_breathing_energy_and_no_penetration():
     """A cantilever with a delamination, struck at the tip: faces never interpenetrate beyond tolerance and the
     energy balance (contact dissipation included) holds; μ > 0 exercises the friction pass."""
     model = delaminated_cantilever()[0].finalize("cpu")
-    sim = wc.Simulation(model, history_sets=["tip"], energy_interval=1e-5)
+    sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["tip"], energy_interval=1e-5))
     result = sim.run(t_end=1.5e-3)
     assert result.contact["active"].max() > 0
     assert result.max_penetration < GAP_TOL * 0.0025
@@ -284,7 +284,8 @@ def test_fused_increment_equals_launch_per_phase():
     same iteration counts."""
     results = {}
     for fused in (True, False):
-        sim = wc.Simulation(delaminated_cantilever_over_a_stop(), history_sets=["tip"], energy_interval=1e-5)
+        sim = wc.Simulation(delaminated_cantilever_over_a_stop(),
+                            outputs=wc.Outputs(history_sets=["tip"], energy_interval=1e-5))
         sim.solver.contact.fused = fused
         results[fused] = (sim.run(t_end=4e-4), sim.state.u.numpy().copy())
     (fused, u_fused), (launched, u_launched) = results[True], results[False]
@@ -322,7 +323,7 @@ def test_captured_contact_increments_equal_stepping(case):
                           "sliding": (sliding_layers, 2e-3, ["top"])}[case]
     runs = {}
     for graphs in (True, False):
-        sim = wc.Simulation(build(), history_sets=hist, history_interval=5e-6, energy_interval=2e-5,
+        sim = wc.Simulation(build(), outputs=wc.Outputs(history_sets=hist, history_interval=5e-6, energy_interval=2e-5),
                             graphs=graphs, progress=False)
         result = sim.run(t_end=t_end)
         runs[graphs] = (result, sim.state.u.numpy().copy(), sim.solver.contact.rebuilds)
@@ -346,7 +347,8 @@ def test_small_sliding_follows_finite_sliding_and_warns_when_it_slides():
     a face size get a warning and a count, not silence."""
     tips = {}
     for sliding in ("finite", "small"):
-        sim = wc.Simulation(delaminated_cantilever(sliding=sliding)[0].finalize("cpu"), history_sets=["tip"], history_interval=2e-6, energy_interval=1e-5,
+        sim = wc.Simulation(delaminated_cantilever(sliding=sliding)[0].finalize("cpu"),
+                            outputs=wc.Outputs(history_sets=["tip"], history_interval=2e-6, energy_interval=1e-5),
                             progress=False)
         result = sim.run(t_end=1.5e-3)
         assert result.contact["active"].max() > 0
@@ -359,7 +361,7 @@ def test_small_sliding_follows_finite_sliding_and_warns_when_it_slides():
 
 def test_small_sliding_beyond_its_limit_is_reported(caplog):
     """Layers sliding 20 mm (two face sizes) with sliding='small': a warning and a count, not silence."""
-    sim = wc.Simulation(sliding_layers("small"), history_interval=5e-6, progress=False)
+    sim = wc.Simulation(sliding_layers("small"), outputs=wc.Outputs(history_interval=5e-6), progress=False)
     with caplog.at_level("WARNING", logger="warpcrack.contact"):
         result = sim.run(t_end=1e-3)
     assert result.contact_stats["small_sliding_exceeded"] > 0
@@ -374,7 +376,7 @@ def test_device_readback_path_equals_host_views(case):
              "sliding-small": lambda: sliding_layers("small")}[case]
     runs = []
     for views in (True, False):
-        sim = wc.Simulation(build(), history_interval=5e-6, energy_interval=2e-5, progress=False)
+        sim = wc.Simulation(build(), outputs=wc.Outputs(history_interval=5e-6, energy_interval=2e-5), progress=False)
         if not views:
             sim.solver.contact._views = None
         result = sim.run(t_end=5e-4)
@@ -391,8 +393,9 @@ def test_mirror_pairs_converge_on_the_bending_sandwich():
 
     scene = load_scene(os.path.join(ROOT, "examples", "scenes", "sandwich_delamination.toml"))
     assert scene.data["contact"]["sliding"] == "small"
-    sim = wc.Simulation(build_scene(scene).model, history_sets=["sensor_tip"], history_interval=2e-5,
-                        energy_interval=1e-4, progress=False)
+    sim = wc.Simulation(build_scene(scene).model,
+                        outputs=wc.Outputs(history_sets=["sensor_tip"], history_interval=2e-5, energy_interval=1e-4),
+                        progress=False)
     result = sim.run(t_end=1.6e-3)
     assert result.contact["active"].max() > 0
     assert result.contact_stats["nonconverged"] == 0

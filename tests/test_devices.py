@@ -22,8 +22,8 @@ def run_on(device, contact):
     scene = load_scene(HEADLINE).quick()
     scene.data["time"]["end"] = 2e-3
     built = build_scene(scene, device=device, contact=contact)
-    sim = wc.Simulation(built.model, history_sets=["sensor_tip", "load_point"], history_interval=1e-5,
-                        energy_interval=1e-4)
+    sim = wc.Simulation(built.model, outputs=wc.Outputs(history_sets=["sensor_tip", "load_point"], history_interval=1e-5,
+                                                    energy_interval=1e-4))
     return sim.run(t_end=2e-3)
 
 
@@ -48,7 +48,8 @@ def test_cuda_graphs_and_one_launch_contact_agree_with_stepping():
         scene = load_scene(HEADLINE).quick()
         scene.data["time"]["end"] = 1e-3
         built = build_scene(scene, device="cuda:0", contact="kinematic")
-        sim = wc.Simulation(built.model, history_sets=["sensor_tip"], history_interval=1e-5, energy_interval=1e-4,
+        sim = wc.Simulation(built.model, outputs=wc.Outputs(history_sets=["sensor_tip"], history_interval=1e-5,
+                                                        energy_interval=1e-4),
                             graphs=graphs)
         sim.solver.contact.fused = fused
         runs.append(sim.run(t_end=1e-3))

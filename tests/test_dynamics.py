@@ -22,7 +22,8 @@ def test_bounded_at_095_of_reported_step(kind):
     rng = np.random.default_rng(3)
     builder.set_initial_velocity(rng.normal(size=(mesh.points.shape[0], 3)))
     model = builder.finalize("cpu")
-    sim = wc.Simulation(model, safety=0.95, check_interval=50, energy_interval=model.stable_dt * 0.95 * 1000)
+    sim = wc.Simulation(model, outputs=wc.Outputs(energy_interval=model.stable_dt * 0.95 * 1000),
+                        checks=wc.Checks(interval=50), safety=0.95)
     result = sim.run(steps=100_000)
     e = result.energy
     assert result.energy_balance_error < DRIFT_TOL
@@ -41,7 +42,8 @@ def test_forced_unstable_step_is_caught(kind, tmp_path):
     assert model.stable_dt <= dt_crit
     with pytest.raises(wc.TimeStepError, match="above the stable step"):
         wc.Simulation(model, dt=1.1 * dt_crit)
-    sim = wc.Simulation(model, dt=1.1 * dt_crit, force_dt=True, output_dir=str(tmp_path), history_sets=["tip"])
+    sim = wc.Simulation(model, dt=1.1 * dt_crit, outputs=wc.Outputs(dir=str(tmp_path), history_sets=["tip"]),
+                        force_dt=True)
     with pytest.raises(wc.DivergenceError) as info:
         sim.run(steps=5000)
     msg = str(info.value)
@@ -65,7 +67,7 @@ def test_bar_wave_arrival(constrained):
     model = builder.finalize("cpu")
     lam, mu = steel.lame
     c = np.sqrt((lam + 2 * mu) / steel.rho) if constrained else steel.bar_wave_speed()
-    sim = wc.Simulation(model, history_sets=["mid"])
+    sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["mid"]))
     result = sim.run(t_end=1.5 * 0.5 / c)
     h = result.history["mid"]
     vx = h["v"][:, 0]
@@ -78,7 +80,7 @@ def test_free_vibration_energy_drift_1e5_steps():
     builder, _ = beam_builder("hex8r", n=(8, 1, 2), size=(0.08, 0.01, 0.01))
     builder.add_nodal_load("tip", total_force=(0, 0, -50.0), amplitude=wc.HalfSine(5e-6))
     model = builder.finalize("cpu")
-    sim = wc.Simulation(model, energy_interval=1e-4)
+    sim = wc.Simulation(model, outputs=wc.Outputs(energy_interval=1e-4))
     result = sim.run(steps=100_000)
     e = result.energy
     peak = np.max(np.abs(e["external_work_J"]))
@@ -98,7 +100,7 @@ def test_first_mode_rayleigh_decay():
     builder.set_rayleigh_damping(alpha=alpha, beta=beta)
     model = builder.finalize("cpu")
     periods = 6
-    sim = wc.Simulation(model, energy_interval=(2 * np.pi / omega) / 50)
+    sim = wc.Simulation(model, outputs=wc.Outputs(energy_interval=(2 * np.pi / omega) / 50))
     result = sim.run(t_end=periods * 2 * np.pi / omega)
     e = result.energy
     stored = e["kinetic_J"] + e["internal_J"] + e["hourglass_J"]
@@ -117,7 +119,7 @@ def test_gravity_free_fall_is_exact():
     builder.set_gravity((0, 0, -9.81))
     with pytest.warns(UserWarning, match="no constrained dof"):
         model = builder.finalize("cpu")
-    sim = wc.Simulation(model, history_sets=["tip"])
+    sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["tip"]))
     result = sim.run(steps=400)
     h = result.history["tip"]
     np.testing.assert_allclose(h["u"][:, 2], -0.5 * 9.81 * h["t"] ** 2, rtol=1e-4, atol=1e-14)
@@ -129,7 +131,7 @@ def test_prescribed_velocity_and_reaction_work():
     builder, _ = beam_builder("hex8i", n=(10, 1, 1), size=(0.1, 0.01, 0.01))
     builder.prescribe_velocity("tip", (0.05, 0, 0), dofs="x", amplitude=wc.SmoothStep(0.0, 2e-5))
     model = builder.finalize("cpu")
-    sim = wc.Simulation(model, history_sets=["tip"], energy_interval=1e-6)
+    sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["tip"], energy_interval=1e-6))
     result = sim.run(t_end=1e-4)
     h = result.history["tip"]
     ramp = wc.SmoothStep(0.0, 2e-5)
@@ -174,8 +176,8 @@ def test_history_and_energy_files_written_as_the_run_goes(tmp_path):
     builder.add_nodal_load("tip", total_force=(0, 0, -1.0), amplitude=wc.HalfSine(1e-5))
     model = builder.finalize("cpu")
     dt = 0.9 * model.stable_dt
-    sim = wc.Simulation(model, history_sets=["tip", "clamp"], history_interval=10 * dt, energy_interval=50 * dt,
-                        output_dir=str(tmp_path))
+    sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["tip", "clamp"], history_interval=10 * dt,
+                                              energy_interval=50 * dt, dir=str(tmp_path)))
     sim.history.chunk_rows = 16
     sim.run(steps=1000)
     with open(tmp_path / "history.csv") as fh:
@@ -249,9 +251,10 @@ def test_captured_plain_steps_equal_stepping(tmp_path):
     runs = {}
     for graphs in (True, False):
         out = tmp_path / f"graphs_{graphs}"
-        sim = wc.Simulation(split_update_model(True, None), output_dir=str(out), graphs=graphs, history_sets=["tip"],
-                            history_interval=2e-6, energy_interval=1e-5, checkpoint_interval=2.1e-5,
-                            progress=False)
+        sim = wc.Simulation(split_update_model(True, None),
+                            outputs=wc.Outputs(dir=str(out), history_sets=["tip"], history_interval=2e-6,
+                                               energy_interval=1e-5, checkpoint_interval=2.1e-5),
+                            graphs=graphs, progress=False)
         result = sim.run(steps=700)
         runs[graphs] = (result, sim.state.u.numpy().copy(), (out / "energy.csv").read_text(),
                         np.load(out / "checkpoint.npz")["u"])

@@ -25,7 +25,7 @@ def test_contact_free_cantilever_agrees_with_explicit(factor):
     """Same mesh, same loads: the Newmark and central-difference tip histories agree to 1e-3 of the amplitude
     (Δt_implicit = 1× and 10× the explicit step); Newmark's energy balance closes to round-off."""
     model, _ = cantilever.build_model("hex8i", (30, 2, 2), "cpu", pulse_s=1e-3)
-    ex = wc.Simulation(model, history_sets=["tip"], history_interval=1e-5).run(t_end=0.01)
+    ex = wc.Simulation(model, outputs=wc.Outputs(history_sets=["tip"], history_interval=1e-5)).run(t_end=0.01)
     im = ImplicitSimulation(model, dt=factor * ex.dt, history_sets=["tip"], history_interval=1e-5).run(t_end=0.01)
     a = ex.history["tip"]["u"][:, 2]
     b = np.interp(ex.history["tip"]["t"], im.history["tip"]["t"], im.history["tip"]["u"][:, 2])

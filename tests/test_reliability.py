@@ -20,8 +20,9 @@ def headline_sim(out, restart=False, sliding="finite"):
     scene = load_scene(HEADLINE).quick()
     scene.data.setdefault("contact", {})["sliding"] = sliding
     built = build_scene(scene)
-    return wc.Simulation(built.model, output_dir=str(out), history_sets=["sensor_tip", "load_point"],
-                         history_interval=2e-5, field_interval=5e-4, energy_interval=1e-4, checkpoint_interval=1e-3,
+    return wc.Simulation(built.model,
+                         outputs=wc.Outputs(dir=str(out), history_sets=["sensor_tip", "load_point"], history_interval=2e-5,
+                                            field_interval=5e-4, energy_interval=1e-4, checkpoint_interval=1e-3),
                          restart=restart)
 
 
@@ -68,9 +69,9 @@ def test_restart_refuses_another_model(tmp_path):
     builder, _ = beam_builder("hex8r", n=(4, 1, 1), size=(0.04, 0.01, 0.01))
     other = builder.finalize("cpu")
     with pytest.raises(ValueError, match="restart: .* is for a model with"):
-        wc.Simulation(other, output_dir=str(run), restart=True)
+        wc.Simulation(other, outputs=wc.Outputs(dir=str(run)), restart=True)
     with pytest.raises(FileNotFoundError, match="no checkpoint.npz"):
-        wc.Simulation(other, output_dir=str(tmp_path / "empty"), restart=True)
+        wc.Simulation(other, outputs=wc.Outputs(dir=str(tmp_path / "empty")), restart=True)
 
 
 def test_cli_restart_continues_the_run(tmp_path):
@@ -94,7 +95,8 @@ def test_dt_sweep_stable_up_to_the_estimate(factor):
     builder, mesh = beam_builder("hex8i", n=(4, 1, 2), size=(0.04, 0.01, 0.01))
     builder.set_initial_velocity(np.random.default_rng(1).normal(size=(mesh.points.shape[0], 3)))
     model = builder.finalize("cpu")
-    r = wc.Simulation(model, dt=factor * model.stable_dt, energy_interval=model.stable_dt * 500).run(steps=20_000)
+    r = wc.Simulation(model, dt=factor * model.stable_dt,
+                      outputs=wc.Outputs(energy_interval=model.stable_dt * 500)).run(steps=20_000)
     assert r.energy_balance_error < 1e-3
 
 

@@ -94,12 +94,13 @@ def test_rung18_breathing_delamination():
     f_open = bending_modes(modal_analysis(model_off, modes=6))[0]
     f_closed = bending_modes(modal_analysis(model_off, modes=6, tie=beam.crack.twins))[0]
     t_end = 0.03
-    off = wc.Simulation(model_off, history_sets=["sensor_tip"], history_interval=2e-5).run(t_end=t_end)
+    off = wc.Simulation(model_off, outputs=wc.Outputs(history_sets=["sensor_tip"], history_interval=2e-5)).run(
+        t_end=t_end)
     peak_off, bin_hz = dominant_peak(off, 1.5)
     assert abs(peak_off - f_open) < bin_hz
     _, model_on = short_beam(contact=True)
-    on = wc.Simulation(model_on, history_sets=["sensor_tip"], history_interval=2e-5,
-                       energy_interval=1e-4).run(t_end=t_end)
+    on = wc.Simulation(model_on, outputs=wc.Outputs(history_sets=["sensor_tip"], history_interval=2e-5,
+                                                    energy_interval=1e-4)).run(t_end=t_end)
     peak_on, _ = dominant_peak(on, 1.5)
     assert f_open - bin_hz < peak_on < f_closed + bin_hz
     assert peak_on > peak_off  # closing faces stiffen the beam

@@ -1,7 +1,8 @@
 """warpcrack: explicit finite-element dynamics of elastic bodies with contacting crack faces, on NVIDIA Warp.
 
 The public API: build a model with ``ModelBuilder`` (or a mesh generator in ``warpcrack.mesh``), run it with
-``Simulation``; see README.md. ``import warpcrack`` does not import gmsh or pyvista.
+``Simulation`` (what it records: ``Outputs``; when it stops a diverging run: ``Checks``); see README.md.
+``import warpcrack`` does not import gmsh or pyvista.
 """
 
 from .contact import ContactError, ContactSettings
@@ -10,14 +11,15 @@ from .elements import ELEMENT_TYPES, ElementError
 from .loads import Constant, HalfSine, LoadError, SmoothStep, Step, Tabular, Triangle
 from .materials import Isotropic, MaterialError, Orthotropic, orientation_matrix
 from .model import Control, Model, ModelBuilder, ModelError, State
-from .solver import DivergenceError, ExplicitSolver, RunResult, Simulation, TimeStepError
+from .simulation import Checks, Outputs, RunResult, Simulation
+from .solver import DivergenceError, ExplicitSolver, TimeStepError
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ELEMENT_TYPES", "ElementError", "Constant", "HalfSine", "LoadError", "SmoothStep", "Step", "Tabular",
     "Triangle", "Isotropic", "MaterialError", "Orthotropic", "orientation_matrix", "Control", "Model",
-    "ModelBuilder", "ModelError", "State", "DivergenceError", "ExplicitSolver", "RunResult", "Simulation",
-    "TimeStepError", "ContactError", "ContactSettings", "Crack", "FaceRegion", "NodeSetRegion", "PlaneRegion",
-    "split_crack",
+    "ModelBuilder", "ModelError", "State", "DivergenceError", "ExplicitSolver", "RunResult", "Simulation", "Outputs",
+    "Checks", "TimeStepError", "ContactError", "ContactSettings", "Crack", "FaceRegion", "NodeSetRegion",
+    "PlaneRegion", "split_crack",
 ]

@@ -141,7 +141,7 @@ def _cmd_render(args) -> int:
 
 def _cmd_info(args) -> int:
     from .scene import build_scene, load_scene
-    from .solver import Simulation
+    from .simulation import Simulation
 
     scene = load_scene(args.scene)
     if args.quick:
@@ -162,8 +162,7 @@ def _cmd_info(args) -> int:
     steps = int(np.ceil(t_end / dt))
     print(f"stable Δt {m.stable_dt:.4g} s set by {m.describe_element(m.critical_element)}")
     print(f"run: Δt {dt:.4g} s, {steps} steps to t = {t_end:g} s")
-    sim = Simulation(m, dt=scene.data["time"].get("dt"), safety=scene.data["time"].get("safety", 0.9),
-                     progress=False)
+    sim = Simulation(m, scene.data["time"].get("dt"), safety=scene.data["time"].get("safety", 0.9), progress=False)
     sim.run(steps=20)
     t0 = time.perf_counter()
     n = 200

@@ -40,7 +40,8 @@ import scipy.sparse.linalg as spla
 
 from .modal import assemble_stiffness, lumped_mass_vector
 from .output import ContactRecorder, EnergyRecord, EnergyRecorder, history_header
-from .solver import DivergenceError, RunResult
+from .simulation import RunResult
+from .solver import DivergenceError
 
 __all__ = ["ImplicitSimulation", "ActiveSetError", "contact_constraints"]
 

@@ -13,6 +13,7 @@ Run directory layout::
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import json
 import logging
@@ -40,12 +41,10 @@ def read_history(path: str, sets) -> dict:
     return out
 
 
-def _max_active_pairs(path: str) -> int:
-    """Most active contact pairs over the whole run (contact.csv), 0 without contact."""
-    if not os.path.isfile(path):
-        return 0
-    data = np.loadtxt(path, delimiter=",", skiprows=2, ndmin=2)
-    return int(data[:, 1].max()) if data.size else 0
+def _max_active_pairs(contact: dict) -> int:
+    """Most active contact pairs in a contact history (``RunResult.contact``), 0 without contact."""
+    active = contact.get("active")
+    return int(active.max()) if active is not None and active.size else 0
 
 
 def history_peaks(history: dict, count: int = 6, quantity: str = "a") -> dict:
@@ -93,12 +92,40 @@ def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | N
         restart: Continue the run in ``out_dir`` from its checkpoint.npz (the histories continue without gaps
             or duplicates).
     """
-    from .solver import Simulation
+    from .simulation import Checks, Simulation
 
     scene = load_scene(scene) if isinstance(scene, str) else scene
     if quick:
         scene = scene.quick()
     out_dir = out_dir or os.path.join("runs", scene.name + ("_quick" if quick else ""))
+    _echo_scene(scene, out_dir, quick, contact, restart)
+    built = build_scene(scene, device=device, contact=contact)
+    model = built.model
+    t, out = scene.data["time"], scene.data.get("output", {})
+    history_sets = out.get("history_sets") or [s for s in DEFAULT_HISTORY_SETS if s in model.node_sets]
+    if t.get("solver", "explicit") == "implicit":
+        return _run_implicit(scene, built, out_dir, history_sets, progress, restart)
+    sim = Simulation(model, t.get("dt"), outputs=_outputs(scene, model, out_dir, history_sets),
+                     checks=Checks(interval=out.get("check_interval", 20)), safety=t.get("safety", 0.9),
+                     progress=progress, restart=restart)
+    log.info("running '%s': %d nodes, %d elements, dt %.4g s, %d steps", scene.name, model.node_count,
+             model.element_count, sim.dt, int(np.ceil(t["end"] / sim.dt)))
+    result = sim.run(t_end=t["end"]) if sim.time < t["end"] else sim.run(steps=0)
+    sim.close()
+    # a restarted run holds in memory only what it computed; the record before the checkpoint is on disk
+    history = read_history(os.path.join(out_dir, "history.csv"), history_sets) if restart else result.history
+    contact_history = _contact_csv(os.path.join(out_dir, "contact.csv")) if restart else result.contact
+    extra = {
+        "solver": "explicit", "restarted": restart, "quick": quick, "device": str(model.device),
+        "model": {"element_types": sorted({blk.kind for blk in model.blocks}), "stable_dt_s": model.stable_dt,
+                  "critical_element": model.describe_element(model.critical_element)},
+        "contact": {"method": built.contact_method, "max_active_pairs": _max_active_pairs(contact_history)},
+    }
+    return _write_summary(scene, model, result, history, sim.step_count, out_dir, ["checkpoint.npz"], extra)
+
+
+def _echo_scene(scene: Scene, out_dir: str, quick: bool, contact: str | None, restart: bool) -> None:
+    """Write scene.toml and scene_resolved.json into the run directory; a restart must match the earlier run."""
     os.makedirs(out_dir, exist_ok=True)
     resolved = os.path.join(out_dir, "scene_resolved.json")
     if restart and os.path.isfile(resolved):
@@ -112,38 +139,35 @@ def run_scene(scene: Scene | str, out_dir: str | None = None, *, device: str | N
     with open(resolved, "w") as fh:
         json.dump({"source": os.path.abspath(scene.path), "quick": quick, "contact_override": contact,
                    "scene": scene.data}, fh, indent=2)
-    built = build_scene(scene, device=device, contact=contact)
-    model = built.model
-    d = scene.data
-    out = d.get("output", {})
-    t = d["time"]
-    history_sets = out.get("history_sets") or [s for s in DEFAULT_HISTORY_SETS if s in model.node_sets]
-    if t.get("solver", "explicit") == "implicit":
-        return _run_implicit(scene, built, out_dir, history_sets, progress, restart)
-    sim = Simulation(model, dt=t.get("dt"), safety=t.get("safety", 0.9), output_dir=out_dir,
-                     history_sets=history_sets, history_interval=out.get("history_interval"),
-                     field_interval=out.get("field_interval") or None, energy_interval=out.get("energy_interval"),
-                     check_interval=out.get("check_interval", 20), progress=progress,
-                     checkpoint_interval=out.get("checkpoint_interval", t["end"] / 10), restart=restart,
-                     crack_points=out.get("crack_points") or ("delamination_points" if "delamination_points" in
-                                                               model.node_sets else None))
-    log.info("running '%s': %d nodes, %d elements, dt %.4g s, %d steps", scene.name, model.node_count,
-             model.element_count, sim.dt, int(np.ceil(t["end"] / sim.dt)))
-    result = sim.run(t_end=t["end"]) if sim.time < t["end"] else sim.run(steps=0)
-    sim.close()
-    extra = {
-        "solver": "explicit", "restarted": restart, "quick": quick, "device": str(model.device),
-        "model": {"element_types": sorted({blk.kind for blk in model.blocks}), "stable_dt_s": model.stable_dt,
-                  "critical_element": model.describe_element(model.critical_element)},
-        "contact": {"method": built.contact_method,
-                    "max_active_pairs": _max_active_pairs(os.path.join(out_dir, "contact.csv"))},
-    }
-    return _write_summary(scene, model, result, sim.step_count, out_dir, history_sets, ["checkpoint.npz"], extra)
 
 
-def _write_summary(scene, model, result, steps, out_dir, history_sets, more_files, extra) -> dict:
+def _outputs(scene: Scene, model, out_dir: str, history_sets):
+    """The run's ``Outputs``: the scene's [output] keys that are Outputs fields, into the run directory, with the
+    runner's defaults (history sets, the crack points of a generated delamination, a checkpoint every tenth)."""
+    from .simulation import Outputs
+
+    given = scene.data.get("output", {})
+    fields = {f.name for f in dataclasses.fields(Outputs)} - {"dir"}
+    chosen = {k: v for k, v in given.items() if k in fields}
+    chosen["history_sets"] = history_sets
+    if not chosen.get("crack_points") and "delamination_points" in model.node_sets:
+        chosen["crack_points"] = "delamination_points"
+    chosen.setdefault("checkpoint_interval", scene.data["time"]["end"] / 10)
+    return Outputs(dir=out_dir, **chosen)
+
+
+def _contact_csv(path: str) -> dict:
+    """Contact history columns from a run's contact.csv (empty without contact)."""
+    if not os.path.isfile(path):
+        return {}
+    from .output import ContactRecorder
+
+    data = np.loadtxt(path, delimiter=",", skiprows=2, ndmin=2)
+    return {f: data[:, k] for k, f in enumerate(ContactRecorder.FIELDS)} if data.size else {}
+
+
+def _write_summary(scene, model, result, history, steps, out_dir, more_files, extra) -> dict:
     """Spectra of the whole history, then summary.json with the keys every run has plus ``extra``."""
-    history = read_history(os.path.join(out_dir, "history.csv"), history_sets)
     png = _plot_history_spectra(os.path.join(out_dir, "spectrum.png"), history, scene.name)
     files = [os.path.relpath(p, out_dir) for p in result.files] + list(more_files)
     files += ["scene.toml", "scene_resolved.json", "summary.json"] + ([os.path.relpath(png, out_dir)] if png else [])
@@ -179,4 +203,4 @@ def _run_implicit(scene, built, out_dir, history_sets, progress, restart) -> dic
     result = sim.run(t_end=t["end"])
     extra = {"solver": "implicit", "device": "cpu (scipy.sparse)",
              "contact": {"method": "lagrange" if built.crack is not None else "off"}}
-    return _write_summary(scene, model, result, result.steps, out_dir, history_sets, [], extra)
+    return _write_summary(scene, model, result, result.history, result.steps, out_dir, [], extra)
