@@ -56,11 +56,11 @@ def beam(kind="hex8r", n=(100, 10, 10), material=STEEL, damping=None, orientatio
     return b.finalize("cpu")
 
 
-def quiet(model, **kw):
+def quiet(model, history_sets=(), history_interval=1e9, graphs=True):
     """No outputs, no energy, no checks (one history sample at the start unless given): the bare time loop."""
-    kw.setdefault("history_interval", 1e9)
-    return wc.Simulation(model, outputs=wc.Outputs(energy_interval=1e9), checks=wc.Checks(interval=10**9),
-                         progress=False, **kw)
+    return wc.Simulation(model, outputs=wc.Outputs(history_sets=history_sets, history_interval=history_interval,
+                                                   energy_interval=1e9),
+                         checks=wc.Checks(interval=10**9), graphs=graphs, progress=False)
 
 
 def general_hex8r(model, keep_parallelepiped=False):
