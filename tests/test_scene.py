@@ -128,3 +128,94 @@ end = 1.0e-4
     bad.write_text(scene.read_text().replace('lower = "my_steel"', 'middle = "my_steel"'))
     with pytest.raises(SceneError, match="no layer .*'middle'"):
         build_scene(load_scene(str(bad)))
+
+
+def test_a_contact_settings_field_is_a_scene_key():
+    """[contact] takes every ContactSettings field (overclosure_steps was missing from a hand-written schema)."""
+    text = headline_text().replace("mu = 0.3", "mu = 0.3\noverclosure_steps = 7\nfriction_iterations = 3", 1)
+    built = build_scene(parse_scene(text, "contact.toml").quick())
+    settings = built.model.contacts[0].settings
+    assert (settings.overclosure_steps, settings.friction_iterations, settings.mu) == (7, 3, 0.3)
+    with pytest.raises(SceneError, match=r"contact.toml:\d+: contact.overclosure_steps: .*must be ≥ 1"):
+        build_scene(parse_scene(text.replace("overclosure_steps = 7", "overclosure_steps = 0"), "contact.toml"))
+
+
+BOX = """
+[geometry]
+type = "box"
+length = 0.1
+width = 0.01
+nx = 10
+ny = 2
+[[geometry.layers]]
+name = "lower"
+thickness = 2.0e-3
+elements = 1
+material = "steel"
+[[geometry.layers]]
+name = "upper"
+thickness = 3.0e-3
+elements = 2
+material = "carbon_epoxy"
+orientation = { axis1 = [0.0, 1.0, 0.0], axis2 = [1.0, 0.0, 0.0] }
+[[bc]]
+set = "clamp"
+fix = "xyz"
+[[load]]
+set = "tip_top_centre"
+force = [0.0, 0.0, -1.0]
+amplitude = { type = "triangle", duration = 1.0e-4, t0 = 1.0e-5 }
+[time]
+end = 1.0e-4
+"""
+
+
+def test_geometry_type_box_builds_a_layered_box():
+    from warpcrack.mesh import Layer, box_mesh
+    from warpcrack.materials import MATERIALS
+
+    built = build_scene(parse_scene(BOX, "box.toml"))
+    mesh = box_mesh(0.1, 0.01, [Layer(2e-3, 1, "lower", MATERIALS["steel"]),
+                                Layer(3e-3, 2, "upper", MATERIALS["carbon_epoxy"])], 10, 2)
+    assert built.crack is None and built.contact_method == "off"
+    assert built.model.element_count == 10 * 2 * 3 == mesh.element_count
+    assert sorted(built.mesh.node_sets) == sorted(mesh.node_sets)  # a box's sets, no beam sensors
+    assert "sensor_tip" not in built.mesh.node_sets
+    upper = next(b for b in built.model.blocks if b.name == "upper")
+    assert upper.orientation[:, 0].tolist() == [0.0, 1.0, 0.0]  # through add_elements(orientation=...)
+
+
+def test_unknown_geometry_type_and_misplaced_delamination_are_refused(tmp_path):
+    bad = tmp_path / "shape.toml"
+    bad.write_text(BOX.replace('type = "box"', 'type = "cylinder"'))
+    line = BOX.splitlines().index('type = "box"') + 1
+    with pytest.raises(SceneError, match=rf"shape.toml:{line}: geometry.type: 'cylinder' is not one of "
+                                         r"'sandwich_beam', 'box'"):
+        load_scene(str(bad))
+    with pytest.raises(SceneError, match=r"geometry.delamination: a delamination needs type = \"sandwich_beam\""):
+        parse_scene(BOX + "[geometry.delamination]\nstart = 0.02\nlength = 0.03\n", "box.toml")
+
+
+def test_scene_keys_follow_the_classes_they_feed():
+    """Amplitude keys are their class's fields; a wrong one, or a value the class refuses, is named by key."""
+    with pytest.raises(SceneError, match=r"load\[0\].amplitude.t1: unknown key"):
+        parse_scene(BOX.replace("t0 = 1.0e-5", "t1 = 1.0e-5"), "box.toml")
+    with pytest.raises(SceneError, match=r"box.toml:\d+: load\[0\].amplitude.duration: Triangle.duration"):
+        parse_scene(BOX.replace("duration = 1.0e-4", "duration = -1.0e-4"), "box.toml")
+    with pytest.raises(SceneError, match=r"output.history_interval: Outputs.history_interval = -1"):
+        parse_scene(BOX + "[output]\nhistory_interval = -1.0\n", "box.toml")
+    with pytest.raises(SceneError, match=r"geometry.layers\[1\].orientation: .*not parallel"):
+        build_scene(parse_scene(BOX.replace("axis2 = [1.0, 0.0, 0.0]", "axis2 = [0.0, 2.0, 0.0]"), "box.toml"))
+
+
+def test_readme_scene_table_lists_every_derived_key():
+    """The README's scene-file table names every key of the tables derived from the code."""
+    from warpcrack.scene_schema import scene_schema
+
+    with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as fh:
+        rows = {line.split("|")[1].strip(): line for line in fh if line.startswith("| `[")}
+    schema = scene_schema()
+    for table in ("contact", "output", "element", "time", "damping"):
+        row = next(line for head, line in rows.items() if f"[{table}]" in head)
+        for key in schema[table]:
+            assert f"`{key}" in row, (table, key)

@@ -184,13 +184,15 @@ class Mesh:
         return self.cells.shape[0]
 
     def to_builder(self, element: str | None = None, materials: dict | None = None,
-                   **block_kwargs) -> ModelBuilder:
+                   orientations: dict | None = None, **block_kwargs) -> ModelBuilder:
         """A ``ModelBuilder`` with this mesh's nodes, one element block per layer, and its node and element sets.
 
         Args:
             element: Element kind: ``hex8i`` (the default for hexahedra), ``hex8``, ``hex8_bbar`` or ``hex8r`` for a
                 hexahedron mesh, ``tet4`` (the default for tetrahedra) for a tetra mesh.
             materials: Materials by layer name; a layer not named here uses its ``Layer.material``.
+            orientations: Material axes by layer name (3×3 rotations, columns = axes 1, 2, 3), passed as that
+                layer's ``orientation`` to ``ModelBuilder.add_elements``.
             **block_kwargs: Passed to every ``ModelBuilder.add_elements`` call (``orientation``, ``hourglass``,
                 ``hourglass_kappa``).
 
@@ -203,11 +205,12 @@ class Mesh:
         if str(kind).lower() not in fitting:
             raise MeshError(f"to_builder: element = {kind!r} does not fit a {self.cell_type} mesh; use one of "
                             f"{fitting}.")
-        materials = dict(materials or {})
-        unknown = sorted(set(materials) - set(self.layer_names))
-        if unknown:
-            raise MeshError(f"to_builder: materials given for {unknown}, which are not layers of this mesh; the "
-                            f"layers are {self.layer_names}.")
+        materials, orientations = dict(materials or {}), dict(orientations or {})
+        for what, given in (("materials", materials), ("orientations", orientations)):
+            unknown = sorted(set(given) - set(self.layer_names))
+            if unknown:
+                raise MeshError(f"to_builder: {what} given for {unknown}, which are not layers of this mesh; the "
+                                f"layers are {self.layer_names}.")
         present = [self.layer_names[k] for k in np.unique(self.cell_layer)]
         chosen = {name: materials.get(name, self.layer_materials.get(name)) for name in present}
         missing = [name for name, mat in chosen.items() if mat is None]
@@ -225,7 +228,8 @@ class Mesh:
             if ids.size == 0:
                 log.info("to_builder: layer '%s' has no elements; it gets no block.", name)
                 continue
-            builder.add_elements(kind, self.cells[ids], chosen[name], name=name, **block_kwargs)
+            kwargs = {**block_kwargs, "orientation": orientations[name]} if name in orientations else block_kwargs
+            builder.add_elements(kind, self.cells[ids], chosen[name], name=name, **kwargs)
             order.append(ids)
         for name, ids in self.node_sets.items():
             builder.add_node_set(name, ids)
