@@ -10,14 +10,12 @@ Analytic: contact starts at gap/v₀ = 20 µs, lasts 2L/c_p = 68.95 µs, contact
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 
 import numpy as np
-import warp as wp
 
 import warpcrack as wc
+from warpcrack import example
 from warpcrack.mesh import Layer, box_mesh
 
 L, A_SIDE, GAP, V0 = 0.2, 0.02, 2e-3, 100.0
@@ -113,29 +111,21 @@ def plot(path, t, force, numbers):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = example.parser(__doc__, out="runs/bar_impact")
     p.add_argument("--nx", type=int, default=None, help="elements along the bar (default 200, quick 50)")
     p.add_argument("--element", default="hex8r", choices=sorted(wc.ELEMENT_TYPES))
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--quick", action="store_true")
-    p.add_argument("--out", default="runs/bar_impact")
-    p.add_argument("--json", default=None)
     args = p.parse_args(argv)
-    wp.config.log_level = 30  # warnings only
     nx = args.nx or (50 if args.quick else 200)
-    with wp.ScopedDevice(args.device):
+    with example.on_device(args.device):
         numbers, (t, force) = run(nx, args.element, args.device, args.out)
     os.makedirs(args.out, exist_ok=True)
     png = os.path.join(args.out, "contact_force.png")
     plot(png, t, force, numbers)
     numbers["plot_png"] = png
-    for k in ("contact_onset_s", "analytic_onset_s", "contact_duration_s", "analytic_duration_s",
-              "plateau_contact_stress_pa", "analytic_contact_stress_pa", "peak_contact_stress_pa",
-              "max_penetration_m", "dt_s"):
-        print(f"{k:28s} {numbers[k]:.6g}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(numbers, fh, indent=2)
+    example.print_numbers(numbers, ("contact_onset_s", "analytic_onset_s", "contact_duration_s", "analytic_duration_s",
+                                    "plateau_contact_stress_pa", "analytic_contact_stress_pa",
+                                    "peak_contact_stress_pa", "max_penetration_m", "dt_s"), width=28)
+    example.write_json(numbers, args.json)
     return numbers
 
 

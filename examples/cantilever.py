@@ -10,14 +10,12 @@ same mesh and from the FFT of the transient tip displacement, and writes a spect
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 
 import numpy as np
-import warp as wp
 
 import warpcrack as wc
+from warpcrack import example
 from warpcrack.mesh import Layer, box_mesh
 from warpcrack.modal import bending_modes, modal_analysis
 from warpcrack.spectra import amplitude_spectrum, spectrum_peaks
@@ -102,32 +100,25 @@ def plot_spectrum(path, f, amp, numbers):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = example.parser(__doc__, out="runs/cantilever", out_help="output directory (histories, energy, PNG)",
+                       quick_help="coarse mesh and short run (for tests)")
     p.add_argument("--element", default="hex8i", choices=sorted(wc.ELEMENT_TYPES))
     p.add_argument("--mesh", type=int, nargs=3, metavar=("NX", "NY", "NZ"), default=None)
-    p.add_argument("--device", default="cpu")
     p.add_argument("--t-end", type=float, default=None, help="simulated time [s] (default 0.1, quick 0.03)")
-    p.add_argument("--quick", action="store_true", help="coarse mesh and short run (for tests)")
-    p.add_argument("--out", default="runs/cantilever", help="output directory (histories, energy, PNG)")
-    p.add_argument("--json", default=None, help="write the numbers to this JSON file")
     args = p.parse_args(argv)
-    wp.config.log_level = 30  # warnings only
     mesh_n = args.mesh or ((20, 1, 2) if args.quick else (60, 4, 2))
     t_end = args.t_end or (0.03 if args.quick else 0.1)
-    with wp.ScopedDevice(args.device):
+    with example.on_device(args.device):
         numbers, (f, amp) = run(args.element, mesh_n, args.device, t_end, args.out)
     os.makedirs(args.out, exist_ok=True)
     png = os.path.join(args.out, "spectrum.png")
     plot_spectrum(png, f, amp, numbers)
     numbers["spectrum_png"] = png
-    for key in ("f1_euler_bernoulli_hz", "f1_modal_hz", "f1_transient_hz", "f2_euler_bernoulli_hz", "f2_modal_hz",
-                "f2_transient_hz"):
-        print(f"{key:24s} {numbers[key]:10.3f}")
+    example.print_numbers(numbers, ("f1_euler_bernoulli_hz", "f1_modal_hz", "f1_transient_hz", "f2_euler_bernoulli_hz",
+                                    "f2_modal_hz", "f2_transient_hz"), width=24, fmt="10.3f")
     print(f"FFT bin {numbers['fft_bin_hz']:.2f} Hz, dt {numbers['dt_s']:.4g} s, {numbers['steps']} steps in "
           f"{numbers['wall_s']:.2f} s on {numbers['device']}, energy balance error {numbers['energy_balance_error']:.2e}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(numbers, fh, indent=2)
+    example.write_json(numbers, args.json)
     return numbers
 
 

@@ -14,19 +14,17 @@ completed or not, Δt, wall time, energy-balance error, max penetration and the 
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import sys
 import time
 
 import numpy as np
-import warp as wp
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
 import warpcrack as wc  # noqa: E402
+from warpcrack import example  # noqa: E402
 from warpcrack.implicit import ActiveSetError, ImplicitSimulation  # noqa: E402
 
 METHODS = ("explicit-kinematic", "explicit-penalty", "implicit-lagrange")
@@ -144,22 +142,19 @@ def plot(records, path):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--quick", action="store_true")
-    p.add_argument("--out", default="runs/compare_methods")
-    p.add_argument("--json", default=None)
+    p = example.parser(__doc__, out="runs/compare_methods", device=False)
     args = p.parse_args(argv)
-    wp.config.log_level = 30
     records = []
-    for make in (bar_scene, two_bars_scene, sandwich_scene):
-        scene = make(args.quick)
-        dt_kin = None
-        for method in METHODS:
-            out = os.path.join(args.out, scene["name"].replace(" ", "_"), method)
-            rec = run_method(scene, method, out, dt_kin)
-            if method == "explicit-kinematic":
-                dt_kin = rec["dt_s"]
-            records.append(rec)
+    with example.on_device("cpu"):  # the implicit comparison runs on the host (scipy.sparse)
+        for make in (bar_scene, two_bars_scene, sandwich_scene):
+            scene = make(args.quick)
+            dt_kin = None
+            for method in METHODS:
+                out = os.path.join(args.out, scene["name"].replace(" ", "_"), method)
+                rec = run_method(scene, method, out, dt_kin)
+                if method == "explicit-kinematic":
+                    dt_kin = rec["dt_s"]
+                records.append(rec)
     os.makedirs(args.out, exist_ok=True)
     png = os.path.join(args.out, "compare_methods.png")
     plot(records, png)
@@ -171,11 +166,9 @@ def main(argv=None):
         if not r["completed"]:
             print(f"    {r['reason']}")
     print(f"plot: {png}")
-    if args.json:
-        keys = ("scene", "method", "completed", "dt_s", "wall_s", "energy_balance_error", "max_penetration_m",
-                "contact_force_hf_rms", "reason", "steps", "peak_contact_force_n")
-        with open(args.json, "w") as fh:
-            json.dump([{k: r.get(k) for k in keys} for r in records], fh, indent=2)
+    keys = ("scene", "method", "completed", "dt_s", "wall_s", "energy_balance_error", "max_penetration_m",
+            "contact_force_hf_rms", "reason", "steps", "peak_contact_force_n")
+    example.write_json([{k: r.get(k) for k in keys} for r in records], args.json)
     return records
 
 

@@ -13,14 +13,12 @@ the deformed shape when the delamination is most open (PNG) plus an animation (G
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import time
 
 import numpy as np
-import warp as wp
 
+from warpcrack import example
 from warpcrack.modal import bending_modes, modal_analysis
 from warpcrack.runner import run_scene
 from warpcrack.scene import build_scene, load_scene
@@ -67,19 +65,14 @@ def strongest_peaks(f, amp, peaks, count=2, fmax=1000.0):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--quick", action="store_true", help="short runs on a coarse mesh (tests)")
+    p = example.parser(__doc__, out="runs/sandwich", quick_help="short runs on a coarse mesh (tests)")
     p.add_argument("--full", action="store_true", help=f"finer mesh and longer record {FULL} (GPU)")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--out", default="runs/sandwich")
     p.add_argument("--no-render", action="store_true")
-    p.add_argument("--json", default=None)
     args = p.parse_args(argv)
-    wp.config.log_level = 30
     t_start = time.perf_counter()
     delaminated = _scene(DELAMINATED, args.quick, args.full)
     intact = _scene(INTACT, args.quick, args.full)
-    with wp.ScopedDevice(args.device):
+    with example.on_device(args.device):
         modal = modal_lines(delaminated, intact, args.device)
         runs = {
             "intact": run_scene(intact, os.path.join(args.out, "intact"), device=args.device),
@@ -151,9 +144,7 @@ def main(argv=None):
             f"{h['order']}×{report['runs']['delaminated, contact']['dominant_hz']:.1f} → {h['found_hz']:.1f} Hz"
             for h in harmonics))
     print(f"plots: {', '.join(pngs)}; total {report['wall_s']:.0f} s")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(report, fh, indent=2, default=float)
+    example.write_json(report, args.json, default=float)
     return report
 
 

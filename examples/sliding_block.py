@@ -10,13 +10,10 @@ on the top face: for P ≤ μ m g the block does not slide at all.
 
 from __future__ import annotations
 
-import argparse
-import json
-
 import numpy as np
-import warp as wp
 
 import warpcrack as wc
+from warpcrack import example
 from warpcrack.mesh import Layer, box_mesh
 
 SIDE, G = 0.01, 9.81
@@ -70,23 +67,15 @@ def run(mu=0.3, v0=0.5, push_ratio=0.0, t_end=None, device="cpu", out_dir=None):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = example.parser(__doc__, quick_help="(the default run is already short)")
     p.add_argument("--mu", type=float, default=0.3)
     p.add_argument("--v0", type=float, default=0.5, help="initial speed [m/s]")
     p.add_argument("--push-ratio", type=float, default=0.0, help="P / (μ m g) of a tangential push instead of v0")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--quick", action="store_true", help="(the default run is already short)")
-    p.add_argument("--out", default=None)
-    p.add_argument("--json", default=None)
     args = p.parse_args(argv)
-    wp.config.log_level = 30  # warnings only
-    with wp.ScopedDevice(args.device):
+    with example.on_device(args.device):
         numbers = run(args.mu, args.v0, args.push_ratio, device=args.device, out_dir=args.out)
-    for k, v in numbers.items():
-        print(f"{k:26s} {v:.6g}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(numbers, fh, indent=2)
+    example.print_numbers(numbers, width=26)
+    example.write_json(numbers, args.json)
     return numbers
 
 

@@ -10,13 +10,10 @@ velocities (up to the inelastic loss at the contact nodes, which shrinks with me
 
 from __future__ import annotations
 
-import argparse
-import json
-
 import numpy as np
-import warp as wp
 
 import warpcrack as wc
+from warpcrack import example
 from warpcrack.mesh import Layer, box_mesh
 
 L, SIDE, V_REL = 0.1, 0.01, 10.0
@@ -74,24 +71,16 @@ def run(nx=50, element="hex8r", device="cpu", out_dir=None, weighting="balanced"
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = example.parser(__doc__)
     p.add_argument("--nx", type=int, default=None, help="elements per bar (default 100, quick 25)")
     p.add_argument("--element", default="hex8r", choices=sorted(wc.ELEMENT_TYPES))
     p.add_argument("--weighting", default="balanced", choices=["balanced", "master_slave"])
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--quick", action="store_true")
-    p.add_argument("--out", default=None)
-    p.add_argument("--json", default=None)
     args = p.parse_args(argv)
-    wp.config.log_level = 30  # warnings only
     nx = args.nx or (25 if args.quick else 100)
-    with wp.ScopedDevice(args.device):
+    with example.on_device(args.device):
         numbers = run(nx, args.element, args.device, args.out, args.weighting)
-    for k, v in numbers.items():
-        print(f"{k:30s} {v:.6g}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(numbers, fh, indent=2)
+    example.print_numbers(numbers, width=30)
+    example.write_json(numbers, args.json)
     return numbers
 
 
