@@ -618,6 +618,55 @@ def split_crack(mesh: Mesh, region, name: str = "crack", allow_separation: bool 
             node strictly inside it, does not separate the elements around one of its nodes, or (without
             ``allow_separation``) would cut off part of the body.
     """
+    set_names = _check_split_arguments(mesh, region, name)
+    where = f"split_crack '{name}' ({region.describe()})"
+    points, cells = mesh.points, mesh.cells
+    topo = _topology(mesh)
+    selection = region._select(mesh, topo)
+    faces = selection.faces
+    _refuse_outer_faces(points, topo, faces, where)
+    if selection.minus is None:
+        minus, normal = _orient_region(points, topo, faces, selection.normal, where)
+    else:
+        minus, normal = selection.minus, selection.normal
+    plus = 1 - minus
+    minus_elements, plus_elements = topo.face_elements[faces, minus], topo.face_elements[faces, plus]
+    minus_local, plus_local = topo.face_local[faces, minus], topo.face_local[faces, plus]
+    front_nodes, split, mouth_nodes = _front_and_mouth(points, topo, faces, where)
+    on_plus = _plus_side_entries(mesh, topo, faces, split, (plus_elements, plus_local),
+                                 (minus_elements, minus_local), where)
+
+    twin_of = np.full(mesh.node_count, -1, dtype=np.int64)
+    twin_of[split] = mesh.node_count + np.arange(split.size)
+    new_cells = cells.copy()
+    new_flat = new_cells.reshape(-1)
+    new_flat[on_plus] = twin_of[cells.ravel()[on_plus]]
+    new_points = np.concatenate([points, points[split]])
+    _check_pieces(mesh, topo, faces, allow_separation, where)
+
+    minus_faces = new_cells[minus_elements[:, None], topo.local_faces[minus_local]]
+    plus_faces = new_cells[plus_elements[:, None], topo.local_faces[plus_local]]
+    plus_nodes, plus_areas = _face_nodes_and_areas(plus_faces, new_points)
+    minus_nodes, minus_areas = _face_nodes_and_areas(minus_faces, new_points)
+    twins = np.stack([split, twin_of[split]], axis=1)
+    node_sets = _split_node_sets(mesh.node_sets, twin_of)
+    node_sets.update(zip(set_names, (plus_nodes, minus_nodes, front_nodes)))
+    new_mesh = Mesh(new_points, mesh.cell_type, new_cells, mesh.cell_layer.copy(), list(mesh.layer_names),
+                    node_sets, {s: ids.copy() for s, ids in mesh.element_sets.items()}, dict(mesh.layer_materials),
+                    twins=np.concatenate([mesh.twins, twins]))
+    crack = Crack(name=name, normal=np.asarray(normal, dtype=float), cell_type=FACE_CELL_TYPE[mesh.cell_type],
+                  plus_faces=plus_faces, minus_faces=minus_faces, plus_face_elements=plus_elements,
+                  minus_face_elements=minus_elements, plus_face_local=plus_local, minus_face_local=minus_local,
+                  plus_nodes=plus_nodes, minus_nodes=minus_nodes, plus_areas=plus_areas, minus_areas=minus_areas,
+                  twins=twins, front_nodes=front_nodes, mouth_nodes=mouth_nodes)
+    log.info("%s: %d face pairs, area %.6g m², %d twin nodes (%d on the mouth), %d front nodes, %d elements "
+             "reconnected.", where, faces.size, crack.area, split.size, mouth_nodes.size, front_nodes.size,
+             np.unique(on_plus // cells.shape[1]).size)
+    return new_mesh, crack
+
+
+def _check_split_arguments(mesh, region, name) -> list[str]:
+    """The names of the crack's node sets, after checking the mesh, the region and the name."""
     if not isinstance(mesh, Mesh):
         raise MeshError(f"split_crack: mesh is a {type(mesh).__name__}; give a warpcrack.mesh.Mesh.")
     if not isinstance(region, (FaceRegion, NodeSetRegion, PlaneRegion)):
@@ -629,13 +678,11 @@ def split_crack(mesh: Mesh, region, name: str = "crack", allow_separation: bool 
     taken = [s for s in set_names if s in mesh.node_sets]
     if taken:
         raise MeshError(f"split_crack: the mesh already has node set(s) {taken}; give this crack another name.")
-    where = f"split_crack '{name}' ({region.describe()})"
-    points, cells = mesh.points, mesh.cells
-    n, m, k = mesh.node_count, mesh.element_count, cells.shape[1]
-    topo = _topology(mesh)
-    selection = region._select(mesh, topo)
-    faces = selection.faces
+    return set_names
 
+
+def _refuse_outer_faces(points: np.ndarray, topo: _Topology, faces: np.ndarray, where: str) -> None:
+    """A crack is an interior surface: region faces on the outer surface of the body are an error."""
     outer = faces[~topo.interior[faces]]
     if outer.size:
         e, lf = topo.face_elements[outer, 0], topo.face_local[outer, 0]
@@ -646,15 +693,11 @@ def split_crack(mesh: Mesh, region, name: str = "crack", allow_separation: bool 
                         f"between two elements ({listed}). Surface faces are free already; a crack must be an "
                         "interior surface: limit the region to faces inside the body (e.g. a layer interface).")
 
-    if selection.minus is None:
-        minus, normal = _orient_region(points, topo, faces, selection.normal, where)
-    else:
-        minus, normal = selection.minus, selection.normal
-    plus = 1 - minus
-    minus_elements, plus_elements = topo.face_elements[faces, minus], topo.face_elements[faces, plus]
-    minus_local, plus_local = topo.face_local[faces, minus], topo.face_local[faces, plus]
 
-    # front and mouth: the region's boundary edges inside the body / on its outer surface
+def _front_and_mouth(points: np.ndarray, topo: _Topology, faces: np.ndarray, where: str):
+    """(front nodes, split nodes, mouth nodes), sorted: the region's boundary edges inside the body are its front
+    (their nodes stay shared), those on the body's outer surface its mouth; every other region node is split."""
+    n = points.shape[0]
     region_nodes_by_face = topo.face_nodes[faces]
     edge_key, _ = _edge_keys(region_nodes_by_face, n)
     keys, edge_count = np.unique(edge_key.ravel(), return_counts=True)
@@ -678,9 +721,20 @@ def split_crack(mesh: Mesh, region, name: str = "crack", allow_separation: bool 
         raise MeshError(f"{where}: all {region_nodes.size} nodes of its {faces.size} face(s) lie on the crack front "
                         "(the region's edges inside the body), so no node lies strictly inside it and nothing would "
                         "split. Make the region span at least two elements across, or refine the mesh there.")
+    return front_nodes, split, mouth_nodes
 
-    # per-node flood fill of the elements around every split node, across faces that contain the node and are not
-    # region faces: graph vertices are the (split node, element) incidences, i.e. entries of the cells array
+
+def _plus_side_entries(mesh: Mesh, topo: _Topology, faces: np.ndarray, split: np.ndarray, plus, minus,
+                       where: str) -> np.ndarray:
+    """Entries (element·k + position) of the cells array whose split node is on the '+' side, to be reconnected.
+
+    A per-node flood fill of the elements around every split node, across element faces that contain the node and
+    are not region faces: graph vertices are the (split node, element) incidences, i.e. entries of the cells array;
+    a component is '+' when it holds a '+' face of the region (``plus`` = (elements, local faces)), '−' when it holds
+    a '−' face. A component with both is an error; one with neither stays '−' (with a warning).
+    """
+    cells = mesh.cells
+    n, m, k = mesh.node_count, mesh.element_count, cells.shape[1]
     is_split = np.zeros(n, dtype=bool)
     is_split[split] = True
     flat = cells.ravel()
@@ -692,7 +746,7 @@ def split_crack(mesh: Mesh, region, name: str = "crack", allow_separation: bool 
     joining = np.flatnonzero(topo.interior & ~is_region & is_split[topo.face_nodes].any(axis=1))
 
     def face_entries(face_ids, side):
-        """Entries (element·k + position) of the face nodes as seen from one side, sorted by node id."""
+        """Entries of the face nodes as seen from one side, sorted by node id."""
         e = topo.face_elements[face_ids, side]
         position = topo.local_faces[topo.face_local[face_ids, side]]
         entry = e[:, None] * k + position
@@ -710,11 +764,11 @@ def split_crack(mesh: Mesh, region, name: str = "crack", allow_separation: bool 
         seeds[component[inc[inc >= 0]]] = True
         return seeds
 
-    plus_side, minus_side = seeded(plus_elements, plus_local), seeded(minus_elements, minus_local)
+    plus_side, minus_side = seeded(*plus), seeded(*minus)
     both = np.flatnonzero(plus_side & minus_side)
     if both.size:
         nodes = np.unique(flat[entries[np.isin(component, both)]])
-        listed = "; ".join(f"node {i} at {_xyz(points[i])}" for i in nodes[:_LISTED])
+        listed = "; ".join(f"node {i} at {_xyz(mesh.points[i])}" for i in nodes[:_LISTED])
         raise MeshError(f"{where}: the region does not separate the elements around {nodes.size} of its node(s) "
                         f"({listed}): elements of its '+' and '−' sides there are joined through element faces that "
                         "are not region faces. The region must be a surface that separates the elements around each "
@@ -724,68 +778,50 @@ def split_crack(mesh: Mesh, region, name: str = "crack", allow_separation: bool 
         elements = np.unique(entries[np.isin(component, np.flatnonzero(loose))] // k)
         log.warning("%s: element(s) %s touch the crack only at a node or an edge and are joined to neither side "
                     "through element faces; they stay on the '−' side.", where, _ids(elements))
+    return entries[plus_side[component]]
 
-    twin_of = np.full(n, -1, dtype=np.int64)
-    twin_of[split] = n + np.arange(split.size)
-    new_cells = cells.copy()
-    new_flat = new_cells.reshape(-1)
-    on_plus = entries[plus_side[component]]
-    new_flat[on_plus] = twin_of[flat[on_plus]]
-    new_points = np.concatenate([points, points[split]])
 
-    # did the crack cut the body apart? (pieces joined through element faces)
+def _check_pieces(mesh: Mesh, topo: _Topology, faces: np.ndarray, allow_separation: bool, where: str) -> None:
+    """Whether the crack cuts the body apart (pieces joined through element faces): an error unless allowed."""
+    points, cells, m = mesh.points, mesh.cells, mesh.element_count
+    is_region = np.zeros(topo.face_nodes.shape[0], dtype=bool)
+    is_region[faces] = True
     joined = np.flatnonzero(topo.interior)
     before, _ = _components(m, topo.face_elements[joined, 0], topo.face_elements[joined, 1])
     still = np.flatnonzero(topo.interior & ~is_region)
     after, piece = _components(m, topo.face_elements[still, 0], topo.face_elements[still, 1])
-    if after > before:
-        sizes = np.bincount(piece)
-        cut = np.argsort(sizes, kind="stable")[: after - before]  # the smallest pieces are the cut-off ones
-        cut_elements = np.flatnonzero(np.isin(piece, cut))
-        message = (f"{where}: the crack would cut the body into {after} separate pieces (it has {before}), joined "
-                   f"by no element face; pieces of {sorted(sizes.tolist(), reverse=True)[:_LISTED]} elements")
-        if cut_elements.size <= _LISTED:
-            message += f"; it would detach element(s) {cut_elements.tolist()}"
-        else:
-            corners = points[cells[cut_elements]].reshape(-1, 3)
-            lo, hi = corners.min(axis=0), corners.max(axis=0)
-            message += (f"; the smaller piece(s) hold {cut_elements.size} elements in the box {_xyz(lo)}–{_xyz(hi)}"
-                        f" (elements {_ids(cut_elements)})")
-        if allow_separation:
-            log.info("%s.", message)
-        else:
-            raise MeshError(message + ". A crack must end in a front inside the body; limit the region, or pass "
-                            "allow_separation=True if the pieces are meant to come apart.")
+    if after <= before:
+        return
+    sizes = np.bincount(piece)
+    cut = np.argsort(sizes, kind="stable")[: after - before]  # the smallest pieces are the cut-off ones
+    cut_elements = np.flatnonzero(np.isin(piece, cut))
+    message = (f"{where}: the crack would cut the body into {after} separate pieces (it has {before}), joined "
+               f"by no element face; pieces of {sorted(sizes.tolist(), reverse=True)[:_LISTED]} elements")
+    if cut_elements.size <= _LISTED:
+        message += f"; it would detach element(s) {cut_elements.tolist()}"
+    else:
+        corners = points[cells[cut_elements]].reshape(-1, 3)
+        lo, hi = corners.min(axis=0), corners.max(axis=0)
+        message += (f"; the smaller piece(s) hold {cut_elements.size} elements in the box {_xyz(lo)}–{_xyz(hi)}"
+                    f" (elements {_ids(cut_elements)})")
+    if allow_separation:
+        log.info("%s.", message)
+    else:
+        raise MeshError(message + ". A crack must end in a front inside the body; limit the region, or pass "
+                        "allow_separation=True if the pieces are meant to come apart.")
 
-    minus_faces = new_cells[minus_elements[:, None], topo.local_faces[minus_local]]
-    plus_faces = new_cells[plus_elements[:, None], topo.local_faces[plus_local]]
 
-    def nodes_and_areas(face_nodes):
-        ids, inverse = np.unique(face_nodes, return_inverse=True)
-        areas = np.bincount(inverse.ravel(), weights=_nodal_areas(new_points[face_nodes]).ravel(),
-                            minlength=ids.size)
-        return ids, areas
+def _face_nodes_and_areas(face_nodes: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted node ids of one crack face and the tributary area ∫ N_I dA of each [m²]."""
+    ids, inverse = np.unique(face_nodes, return_inverse=True)
+    areas = np.bincount(inverse.ravel(), weights=_nodal_areas(points[face_nodes]).ravel(), minlength=ids.size)
+    return ids, areas
 
-    plus_nodes, plus_areas = nodes_and_areas(plus_faces)
-    minus_nodes, minus_areas = nodes_and_areas(minus_faces)
-    twins = np.stack([split, twin_of[split]], axis=1)
 
-    node_sets = {}
-    for set_name, ids in mesh.node_sets.items():
-        twinned = twin_of[ids[is_split[ids]]]
-        node_sets[set_name] = np.concatenate([ids, twinned]) if twinned.size else ids
-    node_sets[set_names[0]] = plus_nodes
-    node_sets[set_names[1]] = minus_nodes
-    node_sets[set_names[2]] = front_nodes
-    new_mesh = Mesh(new_points, mesh.cell_type, new_cells, mesh.cell_layer.copy(), list(mesh.layer_names),
-                    node_sets, {s: ids.copy() for s, ids in mesh.element_sets.items()}, dict(mesh.layer_materials),
-                    twins=np.concatenate([mesh.twins, twins]))
-    crack = Crack(name=name, normal=np.asarray(normal, dtype=float), cell_type=FACE_CELL_TYPE[mesh.cell_type],
-                  plus_faces=plus_faces, minus_faces=minus_faces, plus_face_elements=plus_elements,
-                  minus_face_elements=minus_elements, plus_face_local=plus_local, minus_face_local=minus_local,
-                  plus_nodes=plus_nodes, minus_nodes=minus_nodes, plus_areas=plus_areas, minus_areas=minus_areas,
-                  twins=twins, front_nodes=front_nodes, mouth_nodes=mouth_nodes)
-    log.info("%s: %d face pairs, area %.6g m², %d twin nodes (%d on the mouth), %d front nodes, %d elements "
-             "reconnected.", where, faces.size, crack.area, split.size, mouth_nodes.size, front_nodes.size,
-             np.unique(on_plus // k).size)
-    return new_mesh, crack
+def _split_node_sets(node_sets: dict, twin_of: np.ndarray) -> dict:
+    """The mesh's node sets with the twin of every split node they hold added (a clamp stays on both sides)."""
+    out = {}
+    for set_name, ids in node_sets.items():
+        twinned = twin_of[ids[twin_of[ids] >= 0]]
+        out[set_name] = np.concatenate([ids, twinned]) if twinned.size else ids
+    return out
