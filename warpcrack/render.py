@@ -680,14 +680,45 @@ def render_animation(run_dir, gif_path=None, mp4_path=None, *, field: str = "dis
         RenderError: As ``read_frames``; frames with different point counts; MP4 asked for but imageio-ffmpeg
             missing (raised before any rendering) or ffmpeg failing (raised after the GIF is complete).
     """
-    from PIL import Image
-
     window_size = _check_window(window_size)
     spec = _field_spec(field)
     if not (float(fps) > 0.0):
         raise RenderError(f"fps = {fps!r}; give a positive frame rate.")
     frames = read_frames(run_dir)
     selected = [frames[i] for i in _subsample(len(frames), int(max_frames))]
+    gif_path, mp4_path = _animation_paths(run_dir, gif_path, mp4_path, spec)
+
+    # Pass 1: global displacement and field ranges; keep only the surface's data per frame.
+    data = _read_animation_frames(selected, spec)
+    if not math.isfinite(data.u_max):
+        raise RenderError(f"the displacement in {str(run_dir)!r} has NaN or inf values; the run likely diverged.")
+    scale = _auto_scale(data.u_max, _largest_extent(data.reference)) if scale is None else _check_scale(scale)
+    clim = _color_limits(spec, data.v_lo if math.isfinite(data.v_lo) else 0.0,
+                         data.v_hi if math.isfinite(data.v_hi) else 0.0)
+    ranges = _animation_ranges(data, scale, view)
+
+    # Pass 2: one plotter; each frame moves the points and swaps the scalars.
+    heading = title if title is not None else _FIELD_TITLES.get(spec.name, spec.name)
+    gif_frames, count, mp4_error = _render_animation_frames(
+        data, spec, clim, scale, ranges, heading, selected[-1][0], view=view, window_size=window_size,
+        show_edges=show_edges, zoom=zoom, gif=gif_path is not None, mp4_path=mp4_path, fps=float(fps))
+
+    if gif_path is not None:
+        _save_gif(gif_path, gif_frames, fps)
+        logger.info("wrote %d-frame GIF %s (scale %g, %s in [%g, %g])", count, gif_path, scale, spec.name, *clim)
+    if mp4_error is not None:
+        written = f"; the GIF {gif_path} was written" if gif_path is not None else ""
+        raise RenderError(f"writing the MP4 {mp4_path} failed: {mp4_error}{written}.") from mp4_error
+    if mp4_path is not None:
+        logger.info("wrote %d-frame MP4 %s", count, mp4_path)
+    return {"gif": str(gif_path) if gif_path is not None else None,
+            "mp4": str(mp4_path) if mp4_path is not None else None,
+            "frames": count, "scale": scale, "clim": clim}
+
+
+def _animation_paths(run_dir, gif_path, mp4_path, spec: _FieldSpec) -> tuple[Path | None, Path | None]:
+    """The GIF and MP4 paths (with neither given, ``<run_dir>/animation_<field>.gif``); an MP4 without
+    imageio-ffmpeg is refused here, before any rendering."""
     if gif_path is None and mp4_path is None:
         gif_path = Path(_pvd_path(run_dir)).parent / f"animation_{spec.name}.gif"
     gif_path = Path(gif_path) if gif_path is not None else None
@@ -698,12 +729,28 @@ def render_animation(run_dir, gif_path=None, mp4_path=None, *, field: str = "dis
         except ImportError as exc:
             raise RenderError("MP4 output needs the imageio-ffmpeg package (pip install imageio imageio-ffmpeg); "
                               "pass mp4_path=None to write only the GIF.") from exc
+    return gif_path, mp4_path
 
-    # Pass 1: global displacement and field ranges; keep only the surface's data per frame.
+
+@dataclass
+class _AnimationFrames:
+    """The frames of an animation reduced to the boundary surface, and their ranges."""
+
+    surface: object  # the boundary surface of the first frame (pyvista PolyData)
+    reference: np.ndarray  # all points of the first frame [m], (n, 3)
+    surface_reference: np.ndarray  # the surface's points [m], (s, 3)
+    frames: list  # (time [s], surface displacement (s, 3) float32, surface values float32) per frame
+    association: str  # "point" or "cell" data
+    u_max: float  # largest displacement over the frames [m]
+    v_lo: float  # smallest finite field value (inf when none)
+    v_hi: float  # largest finite field value (−inf when none)
+
+
+def _read_animation_frames(selected: list, spec: _FieldSpec) -> _AnimationFrames:
+    """Read every selected frame once: the surface's displacement and field values, the global ranges."""
     first = _read_grid(selected[0][1])
     surface, point_ids, cell_ids = _surface(first)
     reference = np.asarray(first.points, dtype=float)
-    surface_reference = reference[point_ids]
     cached = []
     u_max, v_lo, v_hi = 0.0, math.inf, -math.inf
     association = None
@@ -725,42 +772,52 @@ def render_animation(run_dir, gif_path=None, mp4_path=None, *, field: str = "dis
             v_lo, v_hi = min(v_lo, float(finite.min())), max(v_hi, float(finite.max()))
         ids = point_ids if association == "point" else cell_ids
         cached.append((time, u[point_ids].astype(np.float32), values[ids].astype(np.float32)))
-    if not math.isfinite(u_max):
-        raise RenderError(f"the displacement in {str(run_dir)!r} has NaN or inf values; the run likely diverged.")
-    scale = _auto_scale(u_max, _largest_extent(reference)) if scale is None else _check_scale(scale)
-    clim = _color_limits(spec, v_lo if math.isfinite(v_lo) else 0.0, v_hi if math.isfinite(v_hi) else 0.0)
-    ranges = np.stack([_projected_range(surface_reference + scale * su, view) for _, su, _ in cached])
-    ranges = np.stack([ranges[:, :, 0].min(axis=0), ranges[:, :, 1].max(axis=0)], axis=1)
-    ranges = np.stack([np.minimum(ranges[:, 0], _projected_range(surface_reference, view)[:, 0]),
-                       np.maximum(ranges[:, 1], _projected_range(surface_reference, view)[:, 1])], axis=1)
+    return _AnimationFrames(surface, reference, reference[point_ids], cached, association, u_max, v_lo, v_hi)
 
-    # Pass 2: one plotter; each frame moves the points and swaps the scalars.
-    (surface.point_data if association == "point" else surface.cell_data)[_SCALARS] = cached[0][2]
+
+def _animation_ranges(frames: _AnimationFrames, scale: float, view: str) -> np.ndarray:
+    """Projected extent over every deformed frame and the reference shape: one camera fits them all."""
+    ref = frames.surface_reference
+    ranges = np.stack([_projected_range(ref + scale * su, view) for _, su, _ in frames.frames])
+    ranges = np.stack([ranges[:, :, 0].min(axis=0), ranges[:, :, 1].max(axis=0)], axis=1)
+    return np.stack([np.minimum(ranges[:, 0], _projected_range(ref, view)[:, 0]),
+                     np.maximum(ranges[:, 1], _projected_range(ref, view)[:, 1])], axis=1)
+
+
+def _render_animation_frames(frames: _AnimationFrames, spec: _FieldSpec, clim, scale: float, ranges: np.ndarray,
+                             heading: str, time_reference: float, *, view: str, window_size, show_edges: bool,
+                             zoom, gif: bool, mp4_path: Path | None, fps: float):
+    """Render every frame with one plotter; returns (GIF frames, frames rendered, the MP4 error or None).
+
+    The MP4 is written as the frames come; an ffmpeg failure stops only the MP4 (the GIF goes on) and is returned.
+    """
+    from PIL import Image
+
+    surface = frames.surface
+    (surface.point_data if frames.association == "point" else surface.cell_data)[_SCALARS] = frames.frames[0][2]
     outline = _outline(surface.copy())
-    heading = title if title is not None else _FIELD_TITLES.get(spec.name, spec.name)
-    time_reference = selected[-1][0]
     gif_frames = []
     mp4_writer, mp4_error = None, None
     count = 0
     with _quiet_vtk():
-        scene = _build_scene(surface, outline, spec, association, clim, window_size=window_size,
+        scene = _build_scene(surface, outline, spec, frames.association, clim, window_size=window_size,
                              show_edges=show_edges, font_scale=_font_scale(window_size))
         try:
             _fit_camera(scene.plotter, ranges, view, window_size, zoom)
-            for time, su, values in cached:
-                _set_frame(scene, surface_reference, su, scale, values,
-                           _annotation(heading, time, time_reference, scale, u_max))
+            for time, su, values in frames.frames:
+                _set_frame(scene, frames.surface_reference, su, scale, values,
+                           _annotation(heading, time, time_reference, scale, frames.u_max))
                 # pyvista's screenshot re-renders only the first time; later frames need an explicit render.
                 scene.plotter.render()
                 image = _pad_even(np.asarray(scene.plotter.screenshot(return_img=True))[:, :, :3])
-                if gif_path is not None:
+                if gif:
                     gif_frames.append(Image.fromarray(image).quantize(colors=256, method=Image.Quantize.FASTOCTREE,
                                                                       dither=Image.Dither.NONE))
                 if mp4_path is not None and mp4_error is None:
                     try:
                         if mp4_writer is None:
                             mp4_path.parent.mkdir(parents=True, exist_ok=True)
-                            mp4_writer = _open_mp4(mp4_path, (image.shape[1], image.shape[0]), float(fps))
+                            mp4_writer = _open_mp4(mp4_path, (image.shape[1], image.shape[0]), fps)
                         mp4_writer.send(np.ascontiguousarray(image))
                     except Exception as exc:  # noqa: BLE001 - keep the GIF going; report after.
                         mp4_error = exc
@@ -772,21 +829,15 @@ def render_animation(run_dir, gif_path=None, mp4_path=None, *, field: str = "dis
                     mp4_writer.close()
                 except Exception as exc:  # noqa: BLE001
                     mp4_error = mp4_error or exc
+    return gif_frames, count, mp4_error
 
-    if gif_path is not None:
-        gif_path.parent.mkdir(parents=True, exist_ok=True)
-        # Pillow folds identical consecutive frames into one; the time annotation makes each frame distinct.
-        gif_frames[0].save(gif_path, save_all=True, append_images=gif_frames[1:], duration=int(round(1000 / fps)),
-                           loop=0, optimize=False, disposal=1)
-        logger.info("wrote %d-frame GIF %s (scale %g, %s in [%g, %g])", count, gif_path, scale, spec.name, *clim)
-    if mp4_error is not None:
-        written = f"; the GIF {gif_path} was written" if gif_path is not None else ""
-        raise RenderError(f"writing the MP4 {mp4_path} failed: {mp4_error}{written}.") from mp4_error
-    if mp4_path is not None:
-        logger.info("wrote %d-frame MP4 %s", count, mp4_path)
-    return {"gif": str(gif_path) if gif_path is not None else None,
-            "mp4": str(mp4_path) if mp4_path is not None else None,
-            "frames": count, "scale": scale, "clim": clim}
+
+def _save_gif(gif_path: Path, gif_frames: list, fps: float) -> None:
+    """Write the quantized frames as a looping GIF at ``fps``."""
+    gif_path.parent.mkdir(parents=True, exist_ok=True)
+    # Pillow folds identical consecutive frames into one; the time annotation makes each frame distinct.
+    gif_frames[0].save(gif_path, save_all=True, append_images=gif_frames[1:], duration=int(round(1000 / fps)),
+                       loop=0, optimize=False, disposal=1)
 
 
 # ----------------------------------------------------------------------------------------------------------------
