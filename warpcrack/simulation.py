@@ -264,11 +264,10 @@ class Simulation:
         self.dt = float(dt)
         self._set_clock(dt_prev=prev, dt_next=self.dt)
 
-    def _interval_steps(self, interval, default_steps):
+    def _interval_steps(self, interval: float | None, default_steps: int) -> int:
+        """Steps between two records of an ``Outputs`` interval [s] (checked positive there); None: the default."""
         if interval is None:
             return max(1, default_steps)
-        if not (np.isfinite(interval) and interval > 0):
-            raise ValueError(f"output interval {interval!r} must be a positive number of seconds.")
         return max(1, int(round(interval / self.dt)))
 
     def run(self, t_end: float | None = None, steps: int | None = None) -> RunResult:
