@@ -221,7 +221,7 @@ def scene_schema() -> dict:
 
 
 class Checker:
-    """Validates a parsed TOML dict against SCHEMA, with file/line-aware messages."""
+    """Validates a parsed TOML dict against the scene schema, with file/line-aware messages."""
 
     def __init__(self, path: str, text: str):
         self.path = path
@@ -398,7 +398,8 @@ def _check_materials(checker, materials: dict) -> None:
     classes = material_classes()
     for name, mat in materials.items():
         if not isinstance(mat, dict) or mat.get("type") not in classes:
-            raise checker.error(["materials", name, "type"], "expected type = " + " or ".join(f'"{k}"' for k in classes))
+            raise checker.error(["materials", name, "type"],
+                                "expected type = " + " or ".join(f'"{k}"' for k in classes))
         checker.check_table(mat, _material_schema(classes[mat["type"]]), ["materials", name])
 
 

@@ -434,8 +434,8 @@ class Simulation:
             reason = "NaN/Inf in the solution"
         elif self._exploded(rec):
             stored = abs(rec.kinetic) + rec.internal + rec.hourglass
-            reason = (f"energy exploded: |E_kin| + E_int = {stored:.4g} J is more than {self.checks.explode_factor:g}× the "
-                      f"energy put in ({self.energy.input_scale:.4g} J)")
+            reason = (f"energy exploded: |E_kin| + E_int = {stored:.4g} J is more than "
+                      f"{self.checks.explode_factor:g}× the energy put in ({self.energy.input_scale:.4g} J)")
         elif self.checks.energy_tolerance is not None and error > self.checks.energy_tolerance:
             reason = (f"energy-balance error {error:.3g} exceeds the limit {self.checks.energy_tolerance:g} (E_total "
                       f"{rec.total:.4g} J vs {self.energy.reference:.4g} J at the start)")
