@@ -10,7 +10,7 @@ import warp as wp
 
 from . import MODULE_OPTIONS
 from .amplitude import amplitude_value
-from .energy import E_KINETIC, E_KINETIC_NODAL, E_STRAIN, W_CONTACT, W_DAMPING, W_EXTERNAL
+from .energy import E_KINETIC, E_KINETIC_NODAL, E_STRAIN, W_CONTACT, W_DAMPING, W_EXTERNAL, W_FRICTION
 
 wp.set_module_options(MODULE_OPTIONS)
 
@@ -22,6 +22,28 @@ CLOCK_STEP = wp.constant(3)
 CONTACT_NONE = 0  # no contact in the scene
 CONTACT_KINEMATIC = 1  # keep f_ext and f_damp of the contact nodes for the corrector's energy terms
 CONTACT_PENALTY = 2  # add the penalty contact force f_c (computed from u_n) like an external force
+
+
+@wp.func
+def step_sizes(clock: wp.array(dtype=wp.float64)):
+    """The step sizes of increment n from the clock (DESIGN §1.2 E3, §1.8 step 3, E8).
+
+    Returns (Δt_n, Δt_{n+1}, h, τ, lag) as float32: h = ½(Δt_n + Δt_{n+1}) is the step of the velocity update E3,
+    τ = Δt_{n+1} h the one that turns a force into a displacement (E8), and lag the part of the state's velocity
+    that lies before t_{n−½}: v_{n−½} = v_state − lag a_n.
+
+    The first-step rule, here and nowhere else: before the first increment the clock holds Δt_n = 0 and the state
+    holds v_0, not v_{−½}. Then Δt_n is taken as Δt_{n+1} and lag = ½Δt_{n+1}, so v_{−½} = v_0 − ½Δt a_0 makes it a
+    regular step (and keeps the discrete energy identity), giving v_{½} = v_0 + ½Δt a_0. After it lag = 0.
+    """
+    dt_prev = wp.float32(clock[CLOCK_DT_PREV])
+    dt_next = wp.float32(clock[CLOCK_DT_NEXT])
+    lag = wp.float32(0.0)
+    if dt_prev == wp.float32(0.0):
+        dt_prev = dt_next
+        lag = wp.float32(0.5) * dt_next
+    h = wp.float32(0.5) * (dt_prev + dt_next)
+    return dt_prev, dt_next, h, dt_next * h, lag
 
 
 @wp.kernel
@@ -86,11 +108,19 @@ def prescribed_motion(
 
 
 @wp.func
+def half_step_velocity(v_state: wp.vec3, acc: wp.vec3, h: wp.float32, lag: wp.float32):
+    """DESIGN §1.2 E3: (v_{n−½}, v_{n+½} = v_{n−½} + h a_n) from the state's velocity, h and lag of ``step_sizes``."""
+    v_old = v_state - lag * acc
+    return v_old, v_old + h * acc
+
+
+@wp.func
 def velocity_update(
     i: int,
     t: wp.float64,
-    dt_prev: wp.float32,
     dt_next: wp.float32,
+    h: wp.float32,
+    lag: wp.float32,
     bc_mask: wp.array(dtype=wp.int32),
     bc_velocity: wp.array(dtype=wp.vec3),
     bc_amplitude: wp.array(dtype=wp.int32),
@@ -99,28 +129,20 @@ def velocity_update(
     table_t: wp.array(dtype=wp.float64),
     table_v: wp.array(dtype=wp.float64),
     m: wp.float32,
-    v_old: wp.vec3,
+    v_state: wp.vec3,
     f_e: wp.vec3,
     f_i: wp.vec3,
     f_d: wp.vec3,
     f_c: wp.vec3,
 ):
-    """DESIGN §1.2 E2, E3 with prescribed dofs: a_n = M⁻¹(f_ext − f_int − f_damp + f_c), v_{n+½} = v_{n−½} +
-    ½(Δt_n + Δt_{n+1}) a_n. Returns (a_n, v_{n−½}, v_{n+½}, f_ext with reactions, Δt_n).
-
-    On the first increment (Δt_n = 0) the state holds v_0; v_{−½} = v_0 − ½Δt a_0 makes it a regular step (and
-    keeps the discrete energy identity), giving v_{½} = v_0 + ½Δt a_0, and Δt_n is taken as Δt_{n+1}.
-    """
+    """DESIGN §1.2 E2, E3 with prescribed dofs: a_n = M⁻¹(f_ext − f_int − f_damp + f_c), v_{n+½} = v_{n−½} + h a_n.
+    Returns (a_n, v_{n−½}, v_{n+½}, f_ext with reactions)."""
     acc = (f_e - f_i - f_d + f_c) * (wp.float32(1.0) / m)
-    if dt_prev == wp.float32(0.0):
-        v_old = v_old - wp.float32(0.5) * dt_next * acc
-        dt_prev = dt_next
-    h = wp.float32(0.5) * (dt_prev + dt_next)
-    v_new = v_old + h * acc
+    v_old, v_new = half_step_velocity(v_state, acc, h, lag)
     acc, v_new, f_e = prescribed_motion(i, t + wp.float64(0.5) * wp.float64(dt_next), bc_mask, bc_velocity,
                                         bc_amplitude, amp_kind, amp_params, table_t, table_v, m, h, v_old,
                                         f_i + f_d - f_c, acc, v_new, f_e)
-    return acc, v_old, v_new, f_e, dt_prev
+    return acc, v_old, v_new, f_e
 
 
 @functools.cache
@@ -173,8 +195,7 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
     ):
         i = wp.tid()
         t = clock[CLOCK_TIME]
-        dt_prev = wp.float32(clock[CLOCK_DT_PREV])
-        dt_next = wp.float32(clock[CLOCK_DT_NEXT])
+        dt_prev, dt_next, h, tau, lag = step_sizes(clock)
         m = mass[i]
 
         f_e = wp.vec3(0.0)
@@ -195,17 +216,14 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
             f_c = f_contact[i]
             f_contact[i] = wp.vec3(0.0)
 
-        acc, v_old, v_new, f_e, dt_prev = velocity_update(i, t, dt_prev, dt_next, bc_mask, bc_velocity, bc_amplitude,
-                                                          amp_kind, amp_params, table_t, table_v, m, v_old, f_e,
-                                                          f_i, f_d, f_c)
+        acc, v_old, v_new, f_e = velocity_update(i, t, dt_next, h, lag, bc_mask, bc_velocity, bc_amplitude,
+                                                 amp_kind, amp_params, table_t, table_v, m, v_old, f_e, f_i, f_d,
+                                                 f_c)
 
         # E4: u_{n+1} = u_n + Δt_{n+1} v_{n+½}
         u_old = u[i]
         u_new = u_old + dt_next * v_new
-        # Work of a force held at t_n over ½(u_{n+1} − u_{n−1}) = ½Δt_n v_{n−½} + ½Δt_{n+1} v_{n+½}: with these
-        # increments the discrete energy of E2–E4 balances exactly for a linear system (DESIGN §1.9).
-        du_before = wp.float32(0.5) * dt_prev * v_old
-        du = du_before + wp.float32(0.5) * dt_next * v_new
+        du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
         if wp.static(energy):
             # energies at t_n: E_kin = ½ m v_{n−½}·v_{n+½} (the form E2–E4 conserve), work up to t_n, i.e. the
             # increments of the steps before plus the first half, f_n·½Δt_n v_{n−½}, of this one
@@ -263,8 +281,7 @@ def integrate_free_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: 
         f_damp_n: wp.array(dtype=wp.vec3),
     ):
         i = wp.tid()
-        dt_prev = wp.float32(clock[CLOCK_DT_PREV])
-        dt_next = wp.float32(clock[CLOCK_DT_NEXT])
+        dt_prev, dt_next, h, tau, lag = step_sizes(clock)
         m = mass[i]
         v_old = v_half[i]
         f_d = wp.vec3(0.0)
@@ -277,13 +294,10 @@ def integrate_free_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: 
             f_c = f_contact[i]
             f_contact[i] = wp.vec3(0.0)
         acc = (f_c - f_int[i] - f_d) * (wp.float32(1.0) / m)
-        if dt_prev == wp.float32(0.0):  # first increment (see the general kernel)
-            v_old = v_old - wp.float32(0.5) * dt_next * acc
-            dt_prev = dt_next
-        v_new = v_old + wp.float32(0.5) * (dt_prev + dt_next) * acc
+        v_old, v_new = half_step_velocity(v_old, acc, h, lag)
         u[i] = u[i] + dt_next * v_new
         if wp.static(damping or contact == CONTACT_PENALTY):
-            du = wp.float32(0.5) * dt_prev * v_old + wp.float32(0.5) * dt_next * v_new
+            du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
             if wp.static(damping):
                 w_damp[i] = w_damp[i] + wp.float64(wp.dot(f_d, du))
             if wp.static(contact == CONTACT_PENALTY):
@@ -330,8 +344,7 @@ def prepare_special_nodes_kernel(alpha_damping: bool, contact: int = 0, damping:
     ):
         i = nodes[wp.tid()]
         t = clock[CLOCK_TIME]
-        dt_prev = wp.float32(clock[CLOCK_DT_PREV])
-        dt_next = wp.float32(clock[CLOCK_DT_NEXT])
+        dt_prev, dt_next, h, tau, lag = step_sizes(clock)
         m = mass[i]
         f_e = nodal_external_force(i, t, load_offsets, load_force, load_amplitude, amp_kind, amp_params, table_t,
                                    table_v)
@@ -344,11 +357,11 @@ def prepare_special_nodes_kernel(alpha_damping: bool, contact: int = 0, damping:
         f_c = wp.vec3(0.0)
         if wp.static(contact == CONTACT_PENALTY):
             f_c = f_contact[i]
-        first = dt_prev == wp.float32(0.0)
-        acc, v_old, v_new, f_e, dt_prev = velocity_update(i, t, dt_prev, dt_next, bc_mask, bc_velocity, bc_amplitude,
-                                                          amp_kind, amp_params, table_t, table_v, m, v_old, f_e,
-                                                          f_int[i], f_d, f_c)
-        du = wp.float32(0.5) * dt_prev * v_old + wp.float32(0.5) * dt_next * v_new
+        first = lag != wp.float32(0.0)
+        acc, v_old, v_new, f_e = velocity_update(i, t, dt_next, h, lag, bc_mask, bc_velocity, bc_amplitude,
+                                                 amp_kind, amp_params, table_t, table_v, m, v_old, f_e, f_int[i],
+                                                 f_d, f_c)
+        du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
         w_ext[i] = w_ext[i] + wp.float64(wp.dot(f_e, du))
         if wp.static(contact == CONTACT_KINEMATIC):
             f_ext_n[i] = f_e
@@ -361,3 +374,102 @@ def prepare_special_nodes_kernel(alpha_damping: bool, contact: int = 0, damping:
         f_int[i] = f_c - m * acc - f_d
 
     return prepare_special_nodes
+
+
+@wp.func
+def work_increments(dt_prev: wp.float32, dt_next: wp.float32, v_old: wp.vec3, v_new: wp.vec3):
+    """(½Δt_n v_{n−½}, ½(u_{n+1} − u_{n−1})): a force held at t_n does work over ½(u_{n+1} − u_{n−1}) =
+    ½Δt_n v_{n−½} + ½Δt_{n+1} v_{n+½}; with these increments the discrete energy of E2–E4 balances exactly for a
+    linear system (DESIGN §1.9). The first part is the work up to t_n, the energies' share of this step."""
+    du_before = wp.float32(0.5) * dt_prev * v_old
+    return du_before, du_before + wp.float32(0.5) * dt_next * v_new
+
+
+@wp.func
+def correct_node(
+    i: int,
+    energy_on: int,
+    # Model:
+    mass: wp.array(dtype=wp.float32),
+    inv_mass: wp.array(dtype=wp.vec3),
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    f_ext_n_in: wp.array(dtype=wp.vec3),
+    f_damp_n_in: wp.array(dtype=wp.vec3),
+    # Out:
+    force_n_out: wp.array(dtype=wp.vec3),
+    force_t_out: wp.array(dtype=wp.vec3),
+    u_out: wp.array(dtype=wp.vec3),
+    v_half_out: wp.array(dtype=wp.vec3),
+    a_out: wp.array(dtype=wp.vec3),
+    w_ext_out: wp.array(dtype=wp.float64),
+    w_damp_out: wp.array(dtype=wp.float64),
+    w_contact_out: wp.array(dtype=wp.float64),
+    w_friction_out: wp.array(dtype=wp.float64),
+    energy_out: wp.array(dtype=wp.float64),
+):
+    """The corrector of node i, DESIGN §1.8 step 5 (E10): a_n = a*_n + M⁻¹ f_c with f_c = f_N + f_T the contact
+    force of this increment, then v_{n+½}, u_{n+1} from E3–E4.
+
+    ``u_out``, ``v_half_out``, ``a_out`` hold the predictor's u*_{n+1}, v*_{n+½}, a*_n on entry and the corrected
+    values on return. ``force_n_out``/``force_t_out`` hold the normal and friction force [N] on entry and are zeroed
+    for the next increment. The contact and friction work is done over ½(u_{n+1} − u_{n−1}) like every other force's,
+    and the external and damping work of the predictor (from ``f_ext_n_in``, ``f_damp_n_in``, the forces at t_n) is
+    brought up to date with the corrected displacement. ``inv_mass`` is 1/m per dof, 0 on prescribed dofs. With
+    ``energy_on`` the kinetic-energy change and the contact and friction work up to t_n go into ``energy_out``.
+    """
+    fn = force_n_out[i]
+    ft = force_t_out[i]
+    if energy_on == 0 and wp.length_sq(fn) == 0.0 and wp.length_sq(ft) == 0.0:
+        return  # nothing to correct, and the work terms would add zeros
+    force_n_out[i] = wp.vec3(0.0)
+    force_t_out[i] = wp.vec3(0.0)
+    dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
+    da = wp.cw_mul(inv_mass[i], fn + ft)
+    v_pred = v_half_out[i]
+    v_old = v_pred - h * a_out[i]
+    dv = h * da
+    v_new = v_pred + dv
+    a_out[i] = a_out[i] + da
+    v_half_out[i] = v_new
+    u_out[i] = u_out[i] + dt_next * dv
+    du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
+    half_ddu = wp.float32(0.5) * dt_next * dv
+    if energy_on != 0:
+        m = mass[i]
+        wp.atomic_add(energy_out, E_KINETIC, wp.float64(wp.float32(0.5) * m * wp.dot(v_old, dv)))
+        wp.atomic_add(energy_out, W_CONTACT, -(w_contact_out[i] + wp.float64(wp.dot(fn, du_before))))
+        wp.atomic_add(energy_out, W_FRICTION, -(w_friction_out[i] + wp.float64(wp.dot(ft, du_before))))
+    w_ext_out[i] = w_ext_out[i] + wp.float64(wp.dot(f_ext_n_in[i], half_ddu))
+    w_damp_out[i] = w_damp_out[i] + wp.float64(wp.dot(f_damp_n_in[i], half_ddu))
+    w_contact_out[i] = w_contact_out[i] + wp.float64(wp.dot(fn, du))
+    w_friction_out[i] = w_friction_out[i] + wp.float64(wp.dot(ft, du))
+
+
+@wp.kernel
+def correct_central_difference(
+    # Model:
+    nodes: wp.array(dtype=wp.int32),
+    mass: wp.array(dtype=wp.float32),
+    inv_mass: wp.array(dtype=wp.vec3),
+    energy_on: int,
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    f_ext_n_in: wp.array(dtype=wp.vec3),
+    f_damp_n_in: wp.array(dtype=wp.vec3),
+    # Out:
+    force_n_out: wp.array(dtype=wp.vec3),
+    force_t_out: wp.array(dtype=wp.vec3),
+    u_out: wp.array(dtype=wp.vec3),
+    v_half_out: wp.array(dtype=wp.vec3),
+    a_out: wp.array(dtype=wp.vec3),
+    w_ext_out: wp.array(dtype=wp.float64),
+    w_damp_out: wp.array(dtype=wp.float64),
+    w_contact_out: wp.array(dtype=wp.float64),
+    w_friction_out: wp.array(dtype=wp.float64),
+    energy_out: wp.array(dtype=wp.float64),
+):
+    """The corrector (``correct_node``) over the nodes any contact constraint touches, one thread each."""
+    correct_node(nodes[wp.tid()], energy_on, mass, inv_mass, clock_in, f_ext_n_in, f_damp_n_in, force_n_out,
+                 force_t_out, u_out, v_half_out, a_out, w_ext_out, w_damp_out, w_contact_out, w_friction_out,
+                 energy_out)
