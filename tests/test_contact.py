@@ -10,7 +10,8 @@ import warp as wp
 
 import warpcrack as wc
 from warpcrack import elements as el
-from warpcrack.kernels import contact as kc
+from warpcrack.kernels import contact_kinematic as kk
+from warpcrack.kernels.contact_search import CANDIDATES_MAX
 from warpcrack.mesh import Layer, box_mesh
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -210,24 +211,24 @@ def test_rung17_hash_grid_equals_brute_force(shape):
     u[crack_nodes] = rng.uniform(-4e-4, 4e-4, (crack_nodes.size, 3))
     state.u.assign(u.astype(np.float32))
     from warpcrack.contact import ContactSystem
+    from warpcrack.contact.search import find_contact_candidates_brute_force
 
     system = ContactSystem(model, state)
-    system.rebuild(state.u)
+    system.rebuild()
     for dr in system.directions:
-        cand = wp.full((dr.count, int(kc.CANDIDATES_MAX)), -1, dtype=wp.int32)
-        count = wp.zeros(dr.count, dtype=wp.int32)
-        istats = wp.zeros(kc.ISTAT_SLOTS, dtype=wp.int32)
-        wp.launch(kc.find_contact_candidates_brute_force, dim=dr.count,
-                  inputs=[dr.slaves, dr.faces, model.x0, dr.radius, state.u, dr.centroids, dr.faces.shape[0]],
-                  outputs=[cand, count, istats])
-        got_count = dr.candidate_count.numpy()
-        np.testing.assert_array_equal(got_count, count.numpy())
+        cand = wp.full((system.constraint_count, int(CANDIDATES_MAX)), -1, dtype=wp.int32)
+        count = wp.zeros(system.constraint_count, dtype=wp.int32)
+        istats = wp.zeros(kk.ISTAT_SLOTS, dtype=wp.int32)
+        find_contact_candidates_brute_force(system, dr, state, cand, count, istats)
+        rows = slice(dr.first, dr.first + dr.count)
+        got_count = system.candidate_count.numpy()[rows]
+        np.testing.assert_array_equal(got_count, count.numpy()[rows])
         assert got_count.max() > 1
-        got = dr.candidates.numpy()
-        ref = cand.numpy()
+        got = system.candidates.numpy()[rows]
+        ref = cand.numpy()[rows]
         for s in range(dr.count):
             assert got[s, :got_count[s]].tolist() == ref[s, :got_count[s]].tolist()
-        assert istats.numpy()[kc.ISTAT_OVERFLOW] == 0
+        assert istats.numpy()[kk.ISTAT_OVERFLOW] == 0
 
 
 def test_pair_buffer_overflow_is_an_error():

@@ -21,7 +21,7 @@ import warp as wp
 
 from .kernels.hex8r import eval_hex8r_internal_force_kernel
 from .kernels.integrate import (CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY, advance_clock,
-                                integrate_central_difference_kernel, integrate_free_nodes_kernel,
+                                correct_central_difference, integrate_central_difference_kernel, integrate_free_nodes_kernel,
                                 prepare_special_nodes_kernel)
 from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .model import Model, State
@@ -65,6 +65,13 @@ class ExplicitSolver:
             self.contact = ContactSystem(model, state)
             self._contact_mode = CONTACT_PENALTY if self.contact.method == "penalty" else CONTACT_KINEMATIC
         self._steps = {False: self._record(energy=False), True: self._record(energy=True)}
+        if self._contact_mode == CONTACT_KINEMATIC:
+            f, m, s = self.contact.forces, model, state
+            self._correct = {energy: wp.launch(
+                correct_central_difference, dim=f.count,
+                inputs=[f.nodes, m.mass, f.inv_mass, int(energy), s.clock, s.f_ext_n, s.f_damp_n],
+                outputs=[f.force_n, f.force_t, s.u, s.v_half, s.a, s.w_ext, s.w_damp, s.w_contact, s.w_friction,
+                         s.energy], device=m.device, record_cmd=True) for energy in (False, True)}
         self._advance = wp.launch(advance_clock, dim=1, inputs=[state.clock], device=model.device, record_cmd=True)
         self._graphs = {}  # steps → captured graph of that many plain steps
 
@@ -144,14 +151,20 @@ class ExplicitSolver:
             cmd.launch()
         if self._contact_mode == CONTACT_PENALTY:
             # penalty contact force k_p δ(u_n), applied like an external force (DESIGN §1.10)
-            self.contact.penalty_force(energy)
+            self.contact.eval_penalty_forces(energy)
         # external force f_ext(t_n), E2 → a_n, E3 → v_{n+½}, E4 → u_{n+1}, prescribed dofs; with kinematic
         # contact this is the predictor a*, v*, u* (DESIGN §1.8 step 1)
         for cmd in update:
             cmd.launch()
         if self._contact_mode == CONTACT_KINEMATIC:
-            # search, iterated normal correction, friction, corrector (DESIGN §1.8 steps 2–5)
-            self.contact.correct(energy)
+            if self.contact.fused:
+                # search, iterated normal correction, friction, corrector in one launch (DESIGN §1.8 steps 2–5)
+                self.contact.increment(energy)
+            else:
+                self.contact.update_candidates()  # step 2: projection in the predicted configuration
+                self.contact.correct_normal()  # step 3: normal passes to convergence
+                self.contact.correct_friction()  # step 4: friction passes
+                self._correct[energy].launch()  # step 5: the corrector on the contact nodes
 
     def advance_clock(self) -> None:
         """t_{n+1} = t_n + Δt_{n+1} on the device (after outputs of step n were sampled)."""

@@ -1,0 +1,845 @@
+"""Kinematic crack-face contact (DESIGN §1.8 steps 2–4): the predictor's projection, mirror pairing of balanced
+constraints, the normal passes with their convergence test and the friction passes.
+
+Sign convention (DESIGN E5): for a slave point x_s and its closest point x_m on a master face with the master's
+outward normal n (pointing from the master body toward the slave side), the penetration is
+    δ = g_N = (x_m − x_s)·n        δ > 0: penetration, δ ≤ 0: open or touching.
+
+A constraint is one slave node against one master face (shape weights N_k on up to 4 master nodes) or against a
+rigid plane. Its normal force λ [N] acts on the slave along +n and on the master nodes along −N_k n, so the net
+momentum change is zero. With the slave and master lumped masses, the force that closes δ inside the increment is
+    λ = δ / (τ w),   w = 1/m_s + Σ_k N_k²/m_k,   τ = Δt_{n+1} · ½(Δt_n + Δt_{n+1})      (DESIGN §1.8 step 3, E8)
+which is m_s δ/τ for a rigid master and m_s m_m δ/((m_s + m_m) τ) for one master node. Constraints that share nodes
+are iterated (projected Jacobi, λ ≥ 0: no adhesion) until the residual penetration is below tolerance.
+
+Layout: the constraints of all directions are rows of one set of arrays (``c_*``, one row per slave node of a
+direction, direction k at rows ``first`` … ``first + count − 1``); the master faces of all directions likewise
+(``faces``, direction k at ``face_first`` …). A ``ContactDirection`` holds a direction's fixed scalars.
+"""
+
+import warp as wp
+
+from . import MODULE_OPTIONS
+from .faces import (face_has_node, face_nodes, face_normal_at, interpolate, point_on_face, project_on_face,
+                    scatter)
+from .integrate import CLOCK_STEP, step_sizes
+
+wp.set_module_options(MODULE_OPTIONS)
+
+STAT_MAX_GAP = wp.constant(0)  # largest residual (relative to the constraint's tolerance length) this iteration
+STAT_MAX_PENETRATION = wp.constant(1)  # largest predicted penetration δ [m]
+STAT_STALE = wp.constant(2)  # largest crack-node displacement since the last candidate build [m]
+STAT_NORMAL_FORCE = wp.constant(3)  # Σ λ [N]
+STAT_FRICTION_FORCE = wp.constant(4)  # Σ |f_T| [N]
+STAT_RESIDUAL = wp.constant(5)  # largest residual penetration this iteration [m]
+STAT_STEP_SLOTS = 6  # the slots above are reset every increment; the ones below only by the host (captured runs)
+STAT_STALE_RUN = wp.constant(6)  # largest STAT_STALE over a captured run of increments [m]
+STAT_RESIDUAL_RUN = wp.constant(7)  # largest residual penetration over a captured run [m]
+STAT_SLOTS = 8
+
+ISTAT_ACTIVE = wp.constant(0)  # constraints with δ > 0 or λ > 0
+ISTAT_OVERFLOW = wp.constant(1)  # slaves whose candidate list overflowed
+ISTAT_PAIRED = wp.constant(2)  # slaves with at least one candidate face
+ISTAT_REBUILD = wp.constant(3)  # the one-launch increment stopped: the candidates are stale (contact_increment)
+ISTAT_ITERATIONS = wp.constant(4)  # normal passes beyond the first before the convergence test was met
+ISTAT_NONCONVERGED = wp.constant(5)  # 1: the normal passes of this increment stopped at the iteration cap
+ISTAT_NORMAL_DONE = wp.constant(6)  # 1: the normal passes of this increment have stopped (converged or at the cap)
+ISTAT_STEP_SLOTS = 7
+ISTAT_NONCONVERGED_RUN = wp.constant(7)  # increments of a captured run that stopped at the iteration cap
+ISTAT_SLID = wp.constant(8)  # small sliding: slaves found farther than SMALL_SLIDING_LIMIT from their anchor
+ISTAT_SLOTS = 9
+
+SMALL_SLIDING_LIMIT = wp.constant(0.2)  # tangential offset from the anchor, relative to the local face size
+
+DIRECTION_FACES = wp.constant(0)  # master: a face set (a crack face)
+DIRECTION_PLANE = wp.constant(1)  # master: a rigid analytical plane
+
+PLANE_FACE = wp.constant(-2)  # c_face[0] of a constraint against a rigid plane (no master nodes); −1: unpaired
+
+
+@wp.struct
+class ContactDirection:
+    """The fixed data of one slave set against one master (DESIGN §2.2 'Contacts').
+
+    Its constraints are rows ``first`` … ``first + count − 1`` of the constraint arrays, its master faces rows
+    ``face_first`` … ``face_first + face_count − 1`` of the face arrays (none for a plane).
+    """
+
+    kind: int  # DIRECTION_FACES or DIRECTION_PLANE
+    small_sliding: int  # 1: pairs fixed after the first increment (ContactSettings.sliding = "small")
+    first: int
+    count: int
+    face_first: int
+    face_count: int
+    mirror: int  # index of the other direction of a balanced pair in the system's direction array, −1 none
+    partition: wp.float32  # ½ balanced, 1 master–slave
+    mu: wp.float32
+    overclosure_steps: wp.float32
+    plane_point: wp.vec3
+    plane_normal: wp.vec3
+
+
+@wp.func
+def directional_inverse_mass(node: int, e: wp.vec3, inv_mass: wp.array(dtype=wp.vec3)) -> wp.float32:
+    """eᵀ M⁻¹ e of one node for a unit direction e (``inv_mass``: 1/m per dof, 0 on prescribed dofs)."""
+    inv = inv_mass[node]
+    return e[0] * e[0] * inv[0] + e[1] * e[1] * inv[1] + e[2] * e[2] * inv[2]
+
+
+@wp.func
+def constraint_inverse_mass(node: int, face: wp.vec4i, w: wp.vec4, e: wp.vec3,
+                            inv_mass: wp.array(dtype=wp.vec3)) -> wp.float32:
+    """w = eᵀ(M_s⁻¹ + Σ_k N_k² M_k⁻¹)e: the inverse effective mass of a slave–face constraint along e."""
+    w_eff = directional_inverse_mass(node, e, inv_mass)
+    for k in range(4):
+        if face[k] >= 0:
+            w_eff += w[k] * w[k] * directional_inverse_mass(face[k], e, inv_mass)
+    return w_eff
+
+
+@wp.func
+def overclosure_allowance(c: int, reference_penetration: wp.float32, tolerance_length: wp.array(dtype=wp.float32),
+                          overclosure_steps: wp.float32, clock_in: wp.array(dtype=wp.float64),
+                          overclosure_out: wp.array(dtype=wp.float32)) -> wp.float32:
+    """Penetration still tolerated at this step (DESIGN §1.8): the reference configuration's overclosure (u = 0 at
+    t = 0, recorded on the first step), removed linearly over ``overclosure_steps`` increments, not in one jolt."""
+    step = wp.float32(clock_in[CLOCK_STEP])
+    if step == wp.float32(0.0):
+        overclosure_out[c] = wp.max(reference_penetration - tolerance_length[c] * wp.float32(1e-6), 0.0)
+    return overclosure_out[c] * wp.max(1.0 - step / overclosure_steps, 0.0)
+
+
+@wp.func
+def count_constraint(delta: wp.float32, stats_out: wp.array(dtype=wp.float32),
+                     istats_out: wp.array(dtype=wp.int32)):
+    """A paired constraint with predicted penetration δ into the statistics."""
+    wp.atomic_add(istats_out, ISTAT_PAIRED, 1)
+    if delta > 0.0:
+        wp.atomic_add(istats_out, ISTAT_ACTIVE, 1)
+        wp.atomic_max(stats_out, STAT_MAX_PENETRATION, delta)
+
+
+@wp.func
+def finish_prediction(
+    c: int,
+    node: int,
+    face: wp.vec4i,
+    w: wp.vec4,
+    n: wp.vec3,
+    delta: wp.float32,
+    allowed: wp.float32,
+    # Model:
+    inv_mass: wp.array(dtype=wp.vec3),
+    # Out:
+    c_weight_out: wp.array(dtype=wp.vec4),
+    c_normal_out: wp.array(dtype=wp.vec3),
+    c_gap_out: wp.array(dtype=wp.float32),
+    c_w_out: wp.array(dtype=wp.float32),
+    stats_out: wp.array(dtype=wp.float32),
+    istats_out: wp.array(dtype=wp.int32),
+):
+    """Store a paired constraint: N_k, normal, allowance, w = 1/m_s + Σ N_k²/m_k; count it and its penetration."""
+    c_weight_out[c] = w
+    c_normal_out[c] = n
+    c_gap_out[c] = allowed  # the allowance is kept here; the passes measure the gap afresh
+    c_w_out[c] = constraint_inverse_mass(node, face, w, n, inv_mass)
+    count_constraint(delta, stats_out, istats_out)
+
+
+@wp.func
+def predict_anchored_constraint(
+    d: ContactDirection,
+    c: int,
+    # Model:
+    x0: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=wp.vec3),
+    slave_node: wp.array(dtype=wp.int32),
+    tolerance_length: wp.array(dtype=wp.float32),
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    u_in: wp.array(dtype=wp.vec3),
+    c_face_in: wp.array(dtype=wp.vec4i),
+    # Out:
+    c_weight_out: wp.array(dtype=wp.vec4),
+    c_normal_out: wp.array(dtype=wp.vec3),
+    c_gap_out: wp.array(dtype=wp.float32),
+    c_w_out: wp.array(dtype=wp.float32),
+    c_lambda_out: wp.array(dtype=wp.float32),
+    c_friction_out: wp.array(dtype=wp.vec3),
+    overclosure_out: wp.array(dtype=wp.float32),
+    stats_out: wp.array(dtype=wp.float32),
+    istats_out: wp.array(dtype=wp.int32),
+):
+    """Small sliding (ABAQUS's SMALL SLIDING contact pairs): constraint c keeps the face and the point (N_k) it was
+    paired with in the first increment; the gap is measured along that face's current normal at that point.
+    A slave found farther than SMALL_SLIDING_LIMIT of its face size from the point is counted in ISTAT_SLID."""
+    c_lambda_out[c] = 0.0
+    c_friction_out[c] = wp.vec3(0.0)
+    face = c_face_in[c]
+    if face[0] < 0:
+        return  # unpaired in the first increment: stays so
+    node = slave_node[c]
+    origin = x0[node]
+    p = u_in[node]
+    w = c_weight_out[c]
+    xa, xb, xc, xd = face_nodes(face, origin, x0, u_in)
+    x_m = point_on_face(w, xa, xb, xc, xd)
+    is_quad = int(0)
+    if face[3] >= 0:
+        is_quad = 1
+    n = face_normal_at(w, xa, xb, xc, xd, is_quad)
+    r = p - x_m
+    if wp.length(r - wp.dot(r, n) * n) > SMALL_SLIDING_LIMIT * tolerance_length[c]:
+        wp.atomic_add(istats_out, ISTAT_SLID, 1)
+    allowed = overclosure_allowance(c, wp.float32(0.0), tolerance_length, d.overclosure_steps, clock_in,
+                                    overclosure_out)
+    finish_prediction(c, node, face, w, n, wp.dot(x_m - p, n) - allowed, allowed, inv_mass, c_weight_out,
+                      c_normal_out, c_gap_out, c_w_out, stats_out, istats_out)
+
+
+@wp.func
+def predict_face_constraint(
+    d: ContactDirection,
+    c: int,
+    # Model:
+    x0: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=wp.vec3),
+    slave_node: wp.array(dtype=wp.int32),
+    tolerance_length: wp.array(dtype=wp.float32),
+    faces: wp.array(dtype=wp.vec4i),
+    face_is_quad: wp.array(dtype=wp.int32),
+    face_reach: wp.array(dtype=wp.float32),
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    u_in: wp.array(dtype=wp.vec3),
+    face_centre_in: wp.array(dtype=wp.vec3),
+    candidates_in: wp.array2d(dtype=wp.int32),
+    candidate_count_in: wp.array(dtype=wp.int32),
+    u_at_build_in: wp.array(dtype=wp.vec3),
+    # Out:
+    c_slot_out: wp.array(dtype=wp.int32),
+    c_face_out: wp.array(dtype=wp.vec4i),
+    c_weight_out: wp.array(dtype=wp.vec4),
+    c_normal_out: wp.array(dtype=wp.vec3),
+    c_gap_out: wp.array(dtype=wp.float32),
+    c_w_out: wp.array(dtype=wp.float32),
+    c_lambda_out: wp.array(dtype=wp.float32),
+    c_friction_out: wp.array(dtype=wp.vec3),
+    overclosure_out: wp.array(dtype=wp.float32),
+    stats_out: wp.array(dtype=wp.float32),
+    istats_out: wp.array(dtype=wp.int32),
+):
+    """DESIGN §1.8 step 2: pair constraint c's slave with its closest candidate face in the predicted configuration.
+
+    Writes the projection (master nodes, N_k, normal), the predicted penetration δ (minus the part of an initial
+    overclosure still to be removed), and w = 1/m_s + Σ N_k²/m_k. With small sliding only in the first
+    increment (later: predict_anchored_constraint).
+    """
+    if d.small_sliding != 0 and clock_in[CLOCK_STEP] > wp.float64(0.0):
+        predict_anchored_constraint(d, c, x0, inv_mass, slave_node, tolerance_length, clock_in, u_in, c_face_out,
+                                    c_weight_out, c_normal_out, c_gap_out, c_w_out, c_lambda_out, c_friction_out,
+                                    overclosure_out, stats_out, istats_out)
+        return
+    node = slave_node[c]
+    origin = x0[node]
+    p = u_in[node]  # slave position relative to its own reference position
+    wp.atomic_max(stats_out, STAT_STALE, wp.length(u_in[node] - u_at_build_in[c]))
+    count = candidate_count_in[c]
+    best = float(1.0e30)
+    best_f = int(-1)
+    best_face = wp.vec4i(-1, -1, -1, -1)
+    best_w = wp.vec4(0.0)
+    best_n = wp.vec3(0.0)
+    best_xm = wp.vec3(0.0)
+    # the last step's partner first: it is almost always the answer, and then the bound below skips the rest
+    first = wp.min(wp.max(c_slot_out[c], 0), wp.max(count - 1, 0))
+    for jj in range(count):
+        j = jj
+        if jj == 0:
+            j = first
+        elif jj <= first:
+            j = jj - 1
+        f = candidates_in[c, j]
+        # |x_face − p| ≥ |centre − p| − reach: a face that cannot be closer is not projected (the reach, centre to
+        # farthest node in the reference shape, grows by at most the strain: 5 % margin for small strains)
+        bound = best + face_reach[f]
+        if wp.length_sq(face_centre_in[f] - (origin + p)) > bound * bound:  # |centre − p| > best + reach, no sqrt
+            continue
+        face = faces[f]
+        quad = face_is_quad[f]
+        xa, xb, xc, xd = face_nodes(face, origin, x0, u_in)
+        w, n = project_on_face(p, xa, xb, xc, xd, quad)
+        x_m = point_on_face(w, xa, xb, xc, xd)
+        dist = wp.length(x_m - p)
+        if dist < best or (dist == best and f < best_f):  # ties go to the lower face index, as in brute force
+            best = dist
+            best_f = f
+            c_slot_out[c] = j
+            best_face = face
+            if quad == 0:
+                best_face = wp.vec4i(face[0], face[1], face[2], -1)
+            best_w = w
+            best_n = n
+            best_xm = x_m
+    c_lambda_out[c] = 0.0
+    c_friction_out[c] = wp.vec3(0.0)
+    c_face_out[c] = best_face
+    if best_face[0] < 0:
+        c_gap_out[c] = -1.0e30
+        c_w_out[c] = 0.0
+        return
+    delta = wp.dot(best_xm - p, best_n)  # E5: > 0 is penetration
+    reference_penetration = wp.float32(0.0)
+    if clock_in[CLOCK_STEP] == wp.float64(0.0):  # the overclosure of the reference configuration (u = 0)
+        x_ref = wp.vec3(0.0)
+        for k in range(4):
+            if best_face[k] >= 0:
+                x_ref += best_w[k] * (x0[best_face[k]] - origin)
+        reference_penetration = wp.dot(x_ref, best_n)
+    allowed = overclosure_allowance(c, reference_penetration, tolerance_length, d.overclosure_steps, clock_in,
+                                    overclosure_out)
+    delta = delta - allowed
+    finish_prediction(c, node, best_face, best_w, best_n, delta, allowed, inv_mass, c_weight_out, c_normal_out,
+                      c_gap_out, c_w_out, stats_out, istats_out)
+
+
+@wp.func
+def predict_plane_constraint(
+    d: ContactDirection,
+    c: int,
+    # Model:
+    x0: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=wp.vec3),
+    slave_node: wp.array(dtype=wp.int32),
+    tolerance_length: wp.array(dtype=wp.float32),
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    u_in: wp.array(dtype=wp.vec3),
+    # Out:
+    c_face_out: wp.array(dtype=wp.vec4i),
+    c_weight_out: wp.array(dtype=wp.vec4),
+    c_normal_out: wp.array(dtype=wp.vec3),
+    c_gap_out: wp.array(dtype=wp.float32),
+    c_w_out: wp.array(dtype=wp.float32),
+    c_lambda_out: wp.array(dtype=wp.float32),
+    c_friction_out: wp.array(dtype=wp.vec3),
+    overclosure_out: wp.array(dtype=wp.float32),
+    stats_out: wp.array(dtype=wp.float32),
+    istats_out: wp.array(dtype=wp.int32),
+):
+    """A rigid analytical plane as master: δ = (x_0 − x_s)·n, n its outward normal; w = 1/m_s (E8).
+
+    The master 'face' has no nodes; the constraint stores the plane offset so that the shared normal pass works:
+    c_gap = allowance − (x_0 − X_s)·n, i.e. δ = −(u_s·n) − c_gap.
+    """
+    node = slave_node[c]
+    n = d.plane_normal
+    c_lambda_out[c] = 0.0
+    c_friction_out[c] = wp.vec3(0.0)
+    c_face_out[c] = wp.vec4i(PLANE_FACE, -1, -1, -1)
+    c_weight_out[c] = wp.vec4(0.0)
+    c_normal_out[c] = n
+    offset = wp.dot(d.plane_point - x0[node], n)
+    delta = offset - wp.dot(u_in[node], n)
+    allowed = overclosure_allowance(c, offset, tolerance_length, d.overclosure_steps, clock_in, overclosure_out)
+    delta = delta - allowed
+    c_gap_out[c] = allowed - offset
+    c_w_out[c] = directional_inverse_mass(node, n, inv_mass)
+    count_constraint(delta, stats_out, istats_out)
+
+
+@wp.func
+def predict_constraint(
+    d: ContactDirection,
+    c: int,
+    # Model:
+    x0: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=wp.vec3),
+    slave_node: wp.array(dtype=wp.int32),
+    tolerance_length: wp.array(dtype=wp.float32),
+    faces: wp.array(dtype=wp.vec4i),
+    face_is_quad: wp.array(dtype=wp.int32),
+    face_reach: wp.array(dtype=wp.float32),
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    u_in: wp.array(dtype=wp.vec3),
+    face_centre_in: wp.array(dtype=wp.vec3),
+    candidates_in: wp.array2d(dtype=wp.int32),
+    candidate_count_in: wp.array(dtype=wp.int32),
+    u_at_build_in: wp.array(dtype=wp.vec3),
+    # Out:
+    c_slot_out: wp.array(dtype=wp.int32),
+    c_face_out: wp.array(dtype=wp.vec4i),
+    c_weight_out: wp.array(dtype=wp.vec4),
+    c_normal_out: wp.array(dtype=wp.vec3),
+    c_gap_out: wp.array(dtype=wp.float32),
+    c_w_out: wp.array(dtype=wp.float32),
+    c_lambda_out: wp.array(dtype=wp.float32),
+    c_friction_out: wp.array(dtype=wp.vec3),
+    overclosure_out: wp.array(dtype=wp.float32),
+    stats_out: wp.array(dtype=wp.float32),
+    istats_out: wp.array(dtype=wp.int32),
+):
+    """DESIGN §1.8 step 2 for constraint c of direction d (a face set or a rigid plane)."""
+    if d.kind == DIRECTION_PLANE:
+        predict_plane_constraint(d, c, x0, inv_mass, slave_node, tolerance_length, clock_in, u_in, c_face_out,
+                                 c_weight_out, c_normal_out, c_gap_out, c_w_out, c_lambda_out, c_friction_out,
+                                 overclosure_out, stats_out, istats_out)
+    else:
+        predict_face_constraint(d, c, x0, inv_mass, slave_node, tolerance_length, faces, face_is_quad, face_reach,
+                                clock_in, u_in, face_centre_in, candidates_in, candidate_count_in, u_at_build_in,
+                                c_slot_out, c_face_out, c_weight_out, c_normal_out, c_gap_out, c_w_out,
+                                c_lambda_out, c_friction_out, overclosure_out, stats_out, istats_out)
+
+
+@wp.func
+def find_mirror_constraint(
+    d: ContactDirection,
+    c: int,
+    # Model:
+    slave_node: wp.array(dtype=wp.int32),
+    constraint_of_node: wp.array2d(dtype=wp.int32),
+    # In:
+    c_face_in: wp.array(dtype=wp.vec4i),
+    c_weight_in: wp.array(dtype=wp.vec4),
+    # Out:
+    c_partner_out: wp.array(dtype=wp.int32),
+):
+    """Balanced weighting (DESIGN §1.8 step 3): the mirror of constraint c is the other face's constraint on its
+    closest master node, if that one is paired back onto a face holding this slave (−1: none)."""
+    c_partner_out[c] = -1
+    face = c_face_in[c]
+    if face[0] < 0:
+        return
+    w = c_weight_in[c]
+    k_max = int(0)
+    for k in range(1, 4):
+        if face[k] >= 0 and w[k] > w[k_max]:
+            k_max = k
+    partner = constraint_of_node[d.mirror, face[k_max]]
+    if partner < 0:
+        return
+    if face_has_node(c_face_in[partner], slave_node[c]):
+        c_partner_out[c] = partner
+
+
+@wp.func
+def pair_mirror_normals(
+    c: int,
+    # Model:
+    x0: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=wp.vec3),
+    slave_node: wp.array(dtype=wp.int32),
+    # In:
+    u_in: wp.array(dtype=wp.vec3),
+    c_face_in: wp.array(dtype=wp.vec4i),
+    c_weight_in: wp.array(dtype=wp.vec4),
+    c_gap_in: wp.array(dtype=wp.float32),
+    c_partner_in: wp.array(dtype=wp.int32),
+    # Out:
+    c_normal_out: wp.array(dtype=wp.vec3),
+    c_w_out: wp.array(dtype=wp.float32),
+    istats_out: wp.array(dtype=wp.int32),
+):
+    """Balanced weighting: constraint c and its mirror (when each is the other's) describe the same gap from the two
+    faces; they take one normal, the mean of their faces' (n_c − n_p normalised, −n for the mirror). Two faces'
+    normals differ by the curvature over an element (0.1° in a bending beam), and two constraints on one node pair
+    at such an angle make the Jacobi passes all but stall; with one normal they act as one constraint."""
+    p = c_partner_in[c]
+    if p < 0:
+        return
+    if c_partner_in[p] != c:
+        return
+    n = wp.normalize(c_normal_out[c] - c_normal_out[p])
+    c_normal_out[c] = n
+    c_normal_out[p] = -n
+    node = slave_node[c]
+    c_w_out[c] = constraint_inverse_mass(node, c_face_in[c], c_weight_in[c], n, inv_mass)
+    c_w_out[p] = constraint_inverse_mass(slave_node[p], c_face_in[p], c_weight_in[p], -n, inv_mass)
+    # the predicted gap along the new normal: make sure the passes run if it penetrates now
+    xa, xb, xc, xd = face_nodes(c_face_in[c], x0[node], x0, u_in)
+    delta = wp.dot(point_on_face(c_weight_in[c], xa, xb, xc, xd) - u_in[node], n) - c_gap_in[c]
+    if delta > 0.0 and istats_out[ISTAT_ACTIVE] == 0:
+        istats_out[ISTAT_ACTIVE] = 1
+
+
+@wp.func
+def constraint_partition(d: ContactDirection, c: int, c_partner: wp.array(dtype=wp.int32),
+                         c_lambda: wp.array(dtype=wp.float32)) -> wp.float32:
+    """The share of the correction constraint c applies: the direction's partition (½ balanced) while its mirror
+    also pushes, all of it otherwise — the average of the two faces' corrections then closes the gap either way."""
+    partner = c_partner[c]
+    if partner >= 0:
+        if c_lambda[partner] > 0.0:
+            return d.partition
+    return wp.float32(1.0)
+
+
+@wp.func
+def corrected_displacement(node: int, tau: wp.float32, u: wp.array(dtype=wp.vec3),
+                           inv_mass: wp.array(dtype=wp.vec3), force_n: wp.array(dtype=wp.vec3)) -> wp.vec3:
+    """u_{n+1} = u*_{n+1} + τ f_N / m (E10 with E3–E4) for the normal force accumulated so far."""
+    return u[node] + tau * wp.cw_mul(inv_mass[node], force_n[node])
+
+
+@wp.func
+def corrected_velocity(node: int, h: wp.float32, v_half: wp.array(dtype=wp.vec3), inv_mass: wp.array(dtype=wp.vec3),
+                       force_n: wp.array(dtype=wp.vec3), force_t: wp.array(dtype=wp.vec3)) -> wp.vec3:
+    """v_{n+½} = v*_{n+½} + h (f_N + f_T) / m (E10 with E3) for the forces accumulated so far."""
+    return v_half[node] + h * wp.cw_mul(inv_mass[node], force_n[node] + force_t[node])
+
+
+@wp.func
+def begin_normal_pass(stats_out: wp.array(dtype=wp.float32)):
+    """Zero the residual slots before a normal pass."""
+    stats_out[STAT_MAX_GAP] = 0.0
+    stats_out[STAT_RESIDUAL] = 0.0
+
+
+@wp.func
+def correct_normal_constraint(
+    d: ContactDirection,
+    c: int,
+    # Model:
+    x0: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=wp.vec3),
+    slave_node: wp.array(dtype=wp.int32),
+    tolerance_length: wp.array(dtype=wp.float32),
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    u_in: wp.array(dtype=wp.vec3),
+    force_n_in: wp.array(dtype=wp.vec3),
+    c_face_in: wp.array(dtype=wp.vec4i),
+    c_weight_in: wp.array(dtype=wp.vec4),
+    c_normal_in: wp.array(dtype=wp.vec3),
+    c_gap_in: wp.array(dtype=wp.float32),
+    c_w_in: wp.array(dtype=wp.float32),
+    c_partner_in: wp.array(dtype=wp.int32),
+    # Out:
+    c_lambda_out: wp.array(dtype=wp.float32),
+    dforce_out: wp.array(dtype=wp.vec3),
+    stats_out: wp.array(dtype=wp.float32),
+):
+    """DESIGN §1.8 step 3, one projected-Jacobi pass on constraint c: λ ← max(0, λ + p δ/(τ w)) (p the partition)
+    from the current corrected configuration; the change goes to the slave (+n) and the master nodes (−N_k n)."""
+    face = c_face_in[c]
+    if face[0] == -1 or c_w_in[c] == 0.0:  # no partner (PLANE_FACE: a rigid plane, no master nodes)
+        return
+    dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
+    node = slave_node[c]
+    origin = x0[node]
+    w = c_weight_in[c]
+    n = c_normal_in[c]
+    x_s = corrected_displacement(node, tau, u_in, inv_mass, force_n_in)
+    x_m = wp.vec3(0.0)
+    if face[0] >= 0:
+        xa = (x0[face[0]] - origin) + corrected_displacement(face[0], tau, u_in, inv_mass, force_n_in)
+        xb = (x0[face[1]] - origin) + corrected_displacement(face[1], tau, u_in, inv_mass, force_n_in)
+        xc = (x0[face[2]] - origin) + corrected_displacement(face[2], tau, u_in, inv_mass, force_n_in)
+        xd = xc
+        if face[3] >= 0:
+            xd = (x0[face[3]] - origin) + corrected_displacement(face[3], tau, u_in, inv_mass, force_n_in)
+        x_m = interpolate(face, w, xa, xb, xc, xd)
+    delta = wp.dot(x_m - x_s, n) - c_gap_in[c]
+    lam_old = c_lambda_out[c]
+    # residual: penetration, or opening while still pushing (adhesion), relative to the local tolerance length
+    residual = wp.max(delta, 0.0)
+    if lam_old > 0.0:
+        residual = wp.abs(delta)
+    wp.atomic_max(stats_out, STAT_MAX_GAP, residual / tolerance_length[c])
+    wp.atomic_max(stats_out, STAT_RESIDUAL, wp.max(delta, 0.0))
+    share = constraint_partition(d, c, c_partner_in, c_lambda_out)
+    lam = wp.max(lam_old + share * delta / (tau * c_w_in[c]), 0.0)
+    dlam = lam - lam_old
+    if dlam == 0.0:
+        return
+    c_lambda_out[c] = lam
+    scatter(node, face, w, dlam * n, dforce_out)
+
+
+@wp.func
+def end_normal_pass(tolerance: wp.float32, max_iterations: int, stats_in: wp.array(dtype=wp.float32),
+                    istats_out: wp.array(dtype=wp.int32)) -> int:
+    """The convergence test of the normal passes (DESIGN §1.8 step 3), after each pass: converged when a pass
+    beyond the first leaves every residual within ``tolerance`` of its tolerance length; else the pass counts in
+    ISTAT_ITERATIONS, and the passes stop at the cap (ISTAT_NONCONVERGED). Returns 1 (and sets
+    ISTAT_NORMAL_DONE) when the passes stop."""
+    it = istats_out[ISTAT_ITERATIONS]
+    if it > 0 and stats_in[STAT_MAX_GAP] <= tolerance:
+        istats_out[ISTAT_NORMAL_DONE] = 1
+        return 1
+    istats_out[ISTAT_ITERATIONS] = it + 1
+    if it == max_iterations:
+        istats_out[ISTAT_NONCONVERGED] = 1
+        istats_out[ISTAT_NORMAL_DONE] = 1
+        return 1
+    return 0
+
+
+@wp.func
+def correct_friction_constraint(
+    d: ContactDirection,
+    c: int,
+    # Model:
+    inv_mass: wp.array(dtype=wp.vec3),
+    slave_node: wp.array(dtype=wp.int32),
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    v_half_in: wp.array(dtype=wp.vec3),
+    force_n_in: wp.array(dtype=wp.vec3),
+    force_t_in: wp.array(dtype=wp.vec3),
+    c_face_in: wp.array(dtype=wp.vec4i),
+    c_weight_in: wp.array(dtype=wp.vec4),
+    c_normal_in: wp.array(dtype=wp.vec3),
+    c_w_in: wp.array(dtype=wp.float32),
+    c_lambda_in: wp.array(dtype=wp.float32),
+    c_partner_in: wp.array(dtype=wp.int32),
+    # Out:
+    c_friction_out: wp.array(dtype=wp.vec3),
+    dforce_out: wp.array(dtype=wp.vec3),
+):
+    """DESIGN §1.8 step 4 (E7, E9): the sticking force f_T = −m_eff v_T / h that stops the relative tangential
+    velocity, capped at μ λ (slip along −v_T); no friction without a compressive normal force."""
+    face = c_face_in[c]
+    if face[0] == -1 or c_w_in[c] == 0.0:
+        return
+    f_old = c_friction_out[c]
+    if c_lambda_in[c] == 0.0 and f_old[0] == 0.0 and f_old[1] == 0.0 and f_old[2] == 0.0:
+        return  # no normal force, no friction force: the cap μλ = 0 keeps it so
+    dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
+    node = slave_node[c]
+    w = c_weight_in[c]
+    n = c_normal_in[c]
+    v_s = corrected_velocity(node, h, v_half_in, inv_mass, force_n_in, force_t_in)
+    v_m = wp.vec3(0.0)
+    if face[0] >= 0:
+        va = corrected_velocity(face[0], h, v_half_in, inv_mass, force_n_in, force_t_in)
+        vb = corrected_velocity(face[1], h, v_half_in, inv_mass, force_n_in, force_t_in)
+        vc = corrected_velocity(face[2], h, v_half_in, inv_mass, force_n_in, force_t_in)
+        vd = vc
+        if face[3] >= 0:
+            vd = corrected_velocity(face[3], h, v_half_in, inv_mass, force_n_in, force_t_in)
+        v_m = interpolate(face, w, va, vb, vc, vd)
+    v_rel = v_s - v_m
+    v_t = v_rel - wp.dot(v_rel, n) * n
+    speed = wp.length(v_t)
+    f_new = f_old
+    if speed > 0.0:
+        e = v_t / speed
+        w_t = constraint_inverse_mass(node, face, w, e, inv_mass)
+        if w_t > 0.0:
+            share = constraint_partition(d, c, c_partner_in, c_lambda_in)
+            f_new = f_old - (share * speed / (h * w_t)) * e
+    cap = d.mu * c_lambda_in[c]
+    mag = wp.length(f_new)
+    if mag > cap:
+        if mag > 0.0:
+            f_new = f_new * (cap / mag)
+    c_friction_out[c] = f_new
+    scatter(node, face, w, f_new - f_old, dforce_out)
+
+
+@wp.func
+def accumulate_node(i: int, dforce_out: wp.array(dtype=wp.vec3), force_out: wp.array(dtype=wp.vec3)):
+    """force += dforce (the Jacobi update), dforce = 0."""
+    force_out[i] = force_out[i] + dforce_out[i]
+    dforce_out[i] = wp.vec3(0.0)
+
+
+@wp.func
+def reset_stats(i: int, stats_out: wp.array(dtype=wp.float32), istats_out: wp.array(dtype=wp.int32)):
+    """Zero slot i of the per-increment statistics (not the captured-run ones)."""
+    if i < STAT_STEP_SLOTS:
+        stats_out[i] = 0.0
+    if i < ISTAT_STEP_SLOTS:
+        istats_out[i] = 0
+
+
+# --- the kernels of the launch-per-phase increment: each a parallel launch over constraints, faces or nodes -------
+STAT_RESET_DIM = max(STAT_STEP_SLOTS, ISTAT_STEP_SLOTS)  # threads of reset_contact_stats
+
+
+@wp.kernel
+def reset_contact_stats(
+    # Out:
+    stats_out: wp.array(dtype=wp.float32),
+    istats_out: wp.array(dtype=wp.int32),
+):
+    """Zero the statistics of one increment (one launch instead of two memsets); dim = STAT_RESET_DIM."""
+    reset_stats(wp.tid(), stats_out, istats_out)
+
+
+@wp.kernel
+def predict_crack_contact(
+    d: ContactDirection,
+    # Model:
+    x0: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=wp.vec3),
+    slave_node: wp.array(dtype=wp.int32),
+    tolerance_length: wp.array(dtype=wp.float32),
+    faces: wp.array(dtype=wp.vec4i),
+    face_is_quad: wp.array(dtype=wp.int32),
+    face_reach: wp.array(dtype=wp.float32),
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    u_in: wp.array(dtype=wp.vec3),
+    face_centre_in: wp.array(dtype=wp.vec3),
+    candidates_in: wp.array2d(dtype=wp.int32),
+    candidate_count_in: wp.array(dtype=wp.int32),
+    u_at_build_in: wp.array(dtype=wp.vec3),
+    # Out:
+    c_slot_out: wp.array(dtype=wp.int32),
+    c_face_out: wp.array(dtype=wp.vec4i),
+    c_weight_out: wp.array(dtype=wp.vec4),
+    c_normal_out: wp.array(dtype=wp.vec3),
+    c_gap_out: wp.array(dtype=wp.float32),
+    c_w_out: wp.array(dtype=wp.float32),
+    c_lambda_out: wp.array(dtype=wp.float32),
+    c_friction_out: wp.array(dtype=wp.vec3),
+    overclosure_out: wp.array(dtype=wp.float32),
+    stats_out: wp.array(dtype=wp.float32),
+    istats_out: wp.array(dtype=wp.int32),
+):
+    """DESIGN §1.8 step 2 on the constraints of direction d (dim = d.count)."""
+    predict_constraint(d, d.first + wp.tid(), x0, inv_mass, slave_node, tolerance_length, faces, face_is_quad,
+                       face_reach, clock_in, u_in, face_centre_in, candidates_in, candidate_count_in, u_at_build_in,
+                       c_slot_out, c_face_out, c_weight_out, c_normal_out, c_gap_out, c_w_out, c_lambda_out,
+                       c_friction_out, overclosure_out, stats_out, istats_out)
+
+
+@wp.kernel
+def find_mirror_constraints(
+    d: ContactDirection,
+    # Model:
+    slave_node: wp.array(dtype=wp.int32),
+    constraint_of_node: wp.array2d(dtype=wp.int32),
+    # In:
+    c_face_in: wp.array(dtype=wp.vec4i),
+    c_weight_in: wp.array(dtype=wp.vec4),
+    # Out:
+    c_partner_out: wp.array(dtype=wp.int32),
+):
+    """The mirror constraint of each constraint of a balanced direction d (dim = d.count)."""
+    find_mirror_constraint(d, d.first + wp.tid(), slave_node, constraint_of_node, c_face_in, c_weight_in,
+                           c_partner_out)
+
+
+@wp.kernel
+def pair_crack_contact_normals(
+    d: ContactDirection,
+    # Model:
+    x0: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=wp.vec3),
+    slave_node: wp.array(dtype=wp.int32),
+    # In:
+    u_in: wp.array(dtype=wp.vec3),
+    c_face_in: wp.array(dtype=wp.vec4i),
+    c_weight_in: wp.array(dtype=wp.vec4),
+    c_gap_in: wp.array(dtype=wp.float32),
+    c_partner_in: wp.array(dtype=wp.int32),
+    # Out:
+    c_normal_out: wp.array(dtype=wp.vec3),
+    c_w_out: wp.array(dtype=wp.float32),
+    istats_out: wp.array(dtype=wp.int32),
+):
+    """One normal for each mirror pair of direction d and its mirror (dim = d.count; each pair once)."""
+    pair_mirror_normals(d.first + wp.tid(), x0, inv_mass, slave_node, u_in, c_face_in, c_weight_in, c_gap_in,
+                        c_partner_in, c_normal_out, c_w_out, istats_out)
+
+
+@wp.kernel
+def begin_crack_contact_normal_pass(
+    # Out:
+    stats_out: wp.array(dtype=wp.float32),
+):
+    """Zero the residual slots before a normal pass (dim = 1)."""
+    begin_normal_pass(stats_out)
+
+
+@wp.kernel
+def correct_crack_contact_normal(
+    d: ContactDirection,
+    # Model:
+    x0: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=wp.vec3),
+    slave_node: wp.array(dtype=wp.int32),
+    tolerance_length: wp.array(dtype=wp.float32),
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    u_in: wp.array(dtype=wp.vec3),
+    force_n_in: wp.array(dtype=wp.vec3),
+    c_face_in: wp.array(dtype=wp.vec4i),
+    c_weight_in: wp.array(dtype=wp.vec4),
+    c_normal_in: wp.array(dtype=wp.vec3),
+    c_gap_in: wp.array(dtype=wp.float32),
+    c_w_in: wp.array(dtype=wp.float32),
+    c_partner_in: wp.array(dtype=wp.int32),
+    # Out:
+    c_lambda_out: wp.array(dtype=wp.float32),
+    dforce_out: wp.array(dtype=wp.vec3),
+    stats_out: wp.array(dtype=wp.float32),
+):
+    """One normal pass on the constraints of direction d (dim = d.count)."""
+    correct_normal_constraint(d, d.first + wp.tid(), x0, inv_mass, slave_node, tolerance_length, clock_in, u_in,
+                              force_n_in, c_face_in, c_weight_in, c_normal_in, c_gap_in, c_w_in, c_partner_in,
+                              c_lambda_out, dforce_out, stats_out)
+
+
+@wp.kernel
+def accumulate_crack_contact_normal_force(
+    # Model:
+    nodes: wp.array(dtype=wp.int32),
+    tolerance: wp.float32,
+    max_iterations: int,
+    # In:
+    stats_in: wp.array(dtype=wp.float32),
+    # Out:
+    dforce_out: wp.array(dtype=wp.vec3),
+    force_n_out: wp.array(dtype=wp.vec3),
+    istats_out: wp.array(dtype=wp.int32),
+):
+    """After a normal pass (dim = contact nodes): f_N += the pass's change on every contact node, and thread 0
+    applies the convergence test (the pass's statistics are complete: every pass launch has finished)."""
+    tid = wp.tid()
+    accumulate_node(nodes[tid], dforce_out, force_n_out)
+    if tid == 0:
+        end_normal_pass(tolerance, max_iterations, stats_in, istats_out)
+
+
+@wp.kernel
+def correct_crack_contact_friction(
+    d: ContactDirection,
+    # Model:
+    inv_mass: wp.array(dtype=wp.vec3),
+    slave_node: wp.array(dtype=wp.int32),
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    v_half_in: wp.array(dtype=wp.vec3),
+    force_n_in: wp.array(dtype=wp.vec3),
+    force_t_in: wp.array(dtype=wp.vec3),
+    c_face_in: wp.array(dtype=wp.vec4i),
+    c_weight_in: wp.array(dtype=wp.vec4),
+    c_normal_in: wp.array(dtype=wp.vec3),
+    c_w_in: wp.array(dtype=wp.float32),
+    c_lambda_in: wp.array(dtype=wp.float32),
+    c_partner_in: wp.array(dtype=wp.int32),
+    # Out:
+    c_friction_out: wp.array(dtype=wp.vec3),
+    dforce_out: wp.array(dtype=wp.vec3),
+):
+    """One friction pass on the constraints of direction d (dim = d.count)."""
+    correct_friction_constraint(d, d.first + wp.tid(), inv_mass, slave_node, clock_in, v_half_in, force_n_in,
+                                force_t_in, c_face_in, c_weight_in, c_normal_in, c_w_in, c_lambda_in, c_partner_in,
+                                c_friction_out, dforce_out)
+
+
+@wp.kernel
+def accumulate_crack_contact_friction_force(
+    # Model:
+    nodes: wp.array(dtype=wp.int32),
+    # Out:
+    dforce_out: wp.array(dtype=wp.vec3),
+    force_t_out: wp.array(dtype=wp.vec3),
+):
+    """After a friction pass (dim = contact nodes): f_T += the pass's change on every contact node."""
+    accumulate_node(nodes[wp.tid()], dforce_out, force_t_out)

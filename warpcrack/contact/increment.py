@@ -1,0 +1,24 @@
+"""Launcher of the one-launch kinematic increment (``kernels/contact_increment.py``, DESIGN §1.8 steps 2–5)."""
+
+from __future__ import annotations
+
+import warp as wp
+
+from ..kernels import contact_increment as ki
+
+
+def contact_increment(system, state, energy: bool, captured: bool, record: bool = False):
+    """Steps 2–5 on the predicted state (u*, v*, a* in ``state``, corrected in place); ``captured``: inside a
+    captured run of increments (no host in between, see the kernel)."""
+    s, m = system, system.model
+    return wp.launch(
+        ki.contact_increment, dim=1,
+        inputs=[s.device_directions, m.x0, m.mass, s.inv_mass, s.nodes, s.slave_node, s.tolerance_length,
+                s.constraint_of_node, s.faces, s.face_is_quad, s.face_reach, 0.5 * s.skin, s.tolerance,
+                s.max_iterations, s.friction_passes, int(energy), int(captured), state.clock, state.f_ext_n,
+                state.f_damp_n, s.candidates, s.candidate_count, s.u_at_build],
+        outputs=[state.u, state.v_half, state.a, state.w_ext, state.w_damp, state.w_contact, state.w_friction,
+                 state.energy, s.face_centre, s.c_slot, s.c_face, s.c_weight, s.c_normal, s.c_gap, s.c_w,
+                 s.c_lambda, s.c_friction, s.c_partner, s.overclosure, s.force_n, s.force_t, s.dforce, s.stats,
+                 s.istats],
+        device=m.device, record_cmd=record)

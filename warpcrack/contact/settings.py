@@ -1,0 +1,96 @@
+"""Contact settings and definitions (DESIGN §1.7, §1.8, §1.10): how a contact pair is enforced and what it joins.
+
+Contacts are defined on the builder (``ModelBuilder.add_crack_contact``, ``add_rigid_plane``); the solver turns
+them into a ``warpcrack.contact.ContactSystem``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+__all__ = ["ContactSettings", "ContactError", "CrackContactDefinition", "RigidPlaneDefinition"]
+
+METHODS = ("kinematic", "penalty")
+WEIGHTINGS = ("balanced", "master_slave")
+SLIDINGS = ("finite", "small")
+
+
+class ContactError(RuntimeError):
+    """Contact cannot be enforced as asked (pair-buffer overflow, bad settings)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ContactSettings:
+    """How a contact pair is enforced.
+
+    Attributes:
+        method: ``"kinematic"`` (DESIGN §1.8, default) or ``"penalty"`` (§1.10, comparison only).
+        mu: Coulomb friction coefficient μ ≥ 0 (0 skips the friction pass).
+        weighting: ``"balanced"`` (each face acts once as slave with partition ½) or ``"master_slave"`` (the
+            '−' face is slave, the '+' face master).
+        penalty: Penalty stiffness k_p [N/m] per slave node (penalty method only).
+        sliding: ``"finite"`` (default): every increment pairs each slave with its closest master face.
+            ``"small"`` (ABAQUS's SMALL SLIDING): the pairs (face and point) found in the first increment are kept
+            and the gap is measured along the face's current normal there — for faces that slide much less than
+            an element size (a delamination in vibration); a warning says when a slave has slid more than 20 %
+            of its face size. Skips the search and the projections after the first increment.
+        skin: Search skin [m]; default half the largest master face size.
+        tolerance: Residual penetration tolerance relative to the local element size (DESIGN: 1e-6).
+        max_iterations: Cap on the normal-correction iterations per increment.
+        friction_iterations: Jacobi passes of the friction correction per increment.
+        overclosure_steps: Increments over which an initial overclosure is removed.
+    """
+
+    method: str = "kinematic"
+    mu: float = 0.0
+    weighting: str = "balanced"
+    penalty: float = 0.0
+    sliding: str = "finite"
+    skin: float | None = None
+    tolerance: float = 1e-6
+    max_iterations: int = 50
+    friction_iterations: int = 2
+    overclosure_steps: int = 100
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError(f"contact method {self.method!r}: use one of {METHODS}.")
+        if self.weighting not in WEIGHTINGS:
+            raise ValueError(f"contact weighting {self.weighting!r}: use one of {WEIGHTINGS}.")
+        if self.sliding not in SLIDINGS:
+            raise ValueError(f"contact sliding {self.sliding!r}: use one of {SLIDINGS}.")
+        if not (np.isfinite(self.mu) and self.mu >= 0):
+            raise ValueError(f"friction coefficient mu = {self.mu!r} must be finite and ≥ 0.")
+        if self.method == "penalty":
+            if not (np.isfinite(self.penalty) and self.penalty > 0):
+                raise ValueError(f"penalty contact needs a stiffness penalty > 0 N/m, got {self.penalty!r}.")
+            if self.mu > 0:
+                raise ValueError("penalty contact is kept for comparison of the normal response only; friction "
+                                 "(mu > 0) needs method='kinematic'.")
+        if self.skin is not None and not (np.isfinite(self.skin) and self.skin > 0):
+            raise ValueError(f"search skin {self.skin!r} must be > 0 m.")
+        if not (0 < self.tolerance < 1):
+            raise ValueError(f"contact tolerance {self.tolerance!r} must be in (0, 1) (relative to element size).")
+        if int(self.max_iterations) < 1 or int(self.friction_iterations) < 1 or int(self.overclosure_steps) < 1:
+            raise ValueError("max_iterations, friction_iterations and overclosure_steps must be ≥ 1.")
+
+
+@dataclasses.dataclass
+class CrackContactDefinition:
+    """Contact between the two faces of a crack (``warpcrack.crack.Crack``)."""
+
+    crack: object
+    settings: ContactSettings
+
+
+@dataclasses.dataclass
+class RigidPlaneDefinition:
+    """Slave nodes against a fixed rigid plane through ``point`` with outward normal ``normal``."""
+
+    nodes: object
+    point: np.ndarray
+    normal: np.ndarray
+    settings: ContactSettings
+    name: str = "plane"

@@ -1,0 +1,544 @@
+"""The contact system of a model: its constraints on the device and the two ways to run a kinematic increment
+(DESIGN §1.7, §1.8, §1.10, §2.3).
+
+The contact definitions of a model become ``ContactSystem.directions`` (a slave set against a master face set or
+a rigid plane; two per crack with balanced weighting). The constraints of all directions are rows of one set of
+device arrays (``c_face``, ``c_weight``, …; direction k at rows ``first`` … ``first + count − 1``), their master
+faces rows of one set of face arrays. Candidate faces come from a Warp HashGrid search over the face centroids,
+rebuilt only when a crack node has moved more than half the search skin since the last build.
+
+One kinematic increment, DESIGN §1.8 steps 2–5, runs in one of two forms with the same per-constraint functions in
+the same order (``fused``):
+
+* one launch (default on the CPU): ``increment(energy)``, corrector included. Warp runs a CPU kernel as a serial
+  loop, so nothing is lost by looping inside the kernel, and the ~20 launches and readbacks of an increment are
+  saved (the cost that dominates on crack faces of tens to hundreds of nodes).
+* launch per phase (default on devices): ``update_candidates()``, ``correct_normal()``, ``correct_friction()``,
+  then the solver's corrector launch over ``forces``; the host reads the statistics between normal passes.
+
+Either way the increment's results are left in the statistics slots, read on demand (``last``, ``iterations``,
+``max_residual``), and the non-convergence and small-sliding reports are made here, once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+
+import numpy as np
+import warp as wp
+
+from .. import faces as face_geometry
+from ..kernels import contact_kinematic as kk
+from ..kernels.contact_search import CANDIDATES_MAX
+from .increment import contact_increment
+from .kinematic import PhasedIncrement
+from .output import gather_crack_opening, sum_contact_forces
+from .penalty import eval_penalty_contact_force
+from .search import eval_face_centroids, find_contact_candidates
+from .settings import ContactError, CrackContactDefinition
+
+__all__ = ["ContactSystem", "ContactForces"]
+
+log = logging.getLogger(__name__)
+
+
+class _Direction:
+    """One slave set against one master (a face set or a rigid plane): host data and its rows in the system."""
+
+    def __init__(self, name, model, slaves, settings, partition, faces=None, plane=None, slave_size=None):
+        self.name = name
+        self.settings = settings
+        self.partition = float(partition)
+        self.slave_ids = np.asarray(slaves, dtype=np.int64)
+        self.count = self.slave_ids.size
+        self.plane = plane
+        self.tolerance_length = np.asarray(slave_size, dtype=np.float32)
+        self.mirror = None  # the other direction of a balanced pair
+        self.gap_buffers = {}  # selections of slaves → (device indices, output buffer) for gather_crack_opening
+        if faces is None:
+            self.face_ids = np.zeros((0, 4), dtype=np.int32)
+            self.face_reach = np.zeros(0, dtype=np.float32)
+            self.skin = np.inf
+            self.grid = None
+            return
+        f = np.asarray(faces, dtype=np.int64)
+        padded = np.full((f.shape[0], 4), -1, dtype=np.int32)
+        padded[:, : f.shape[1]] = f
+        self.face_ids = padded
+        X = model.coords
+        cent = np.where(padded[:, :, None] >= 0, X[np.maximum(padded, 0)], 0.0).sum(1) / \
+            (padded >= 0).sum(1)[:, None]
+        # centre to farthest node of each face in the reference shape
+        reach = np.max(np.where(padded >= 0, np.linalg.norm(X[np.maximum(padded, 0)] - cent[:, None], axis=2), 0.0),
+                       axis=1)
+        size = float(face_geometry.sizes(X[f]).max())
+        self.skin = settings.skin if settings.skin is not None else 0.5 * size
+        self.radius = float(reach.max() + self.skin)
+        self.face_reach = (1.05 * reach).astype(np.float32)  # with a margin for the strain of the face
+        span = np.ptp(X, axis=0).max()
+        dim = int(np.clip(np.ceil(span / self.radius), 8, 128))
+        self.grid = wp.HashGrid(dim, dim, dim, device=model.device)
+
+    @property
+    def face_count(self) -> int:
+        return self.face_ids.shape[0]
+
+    @property
+    def master_node_ids(self) -> np.ndarray:
+        return np.unique(self.face_ids[self.face_ids >= 0])
+
+    def place(self, system, index: int, first: int, face_first: int) -> None:
+        """Take rows first … of the constraint arrays and face_first … of the face arrays of ``system``."""
+        self.first, self.face_first = first, face_first
+        rows = slice(first, first + self.count)
+        # views of this direction's rows (checkpoints save and restore them)
+        self.overclosure = system.overclosure[rows]
+        self.c_face = system.c_face[rows]
+        self.c_weight = system.c_weight[rows]
+        st = kk.ContactDirection()
+        st.kind = int(kk.DIRECTION_PLANE) if self.plane is not None else int(kk.DIRECTION_FACES)
+        st.small_sliding = int(self.settings.sliding == "small")
+        st.first, st.count = first, self.count
+        st.face_first, st.face_count = face_first, self.face_count
+        st.mirror = system.directions.index(self.mirror) if self.mirror is not None else -1
+        st.partition = self.partition
+        st.mu = float(self.settings.mu)
+        st.overclosure_steps = float(self.settings.overclosure_steps)
+        if self.plane is not None:
+            st.plane_point = wp.vec3(*np.asarray(self.plane[0], dtype=float))
+            st.plane_normal = wp.vec3(*np.asarray(self.plane[1], dtype=float))
+        self.struct = st
+
+
+@dataclasses.dataclass
+class ContactForces:
+    """What the corrector launch needs from the kinematic contact of an increment (DESIGN §1.8 step 5).
+
+    Attributes:
+        nodes: The nodes any constraint touches, shape [count], int32.
+        force_n: Normal contact force of the increment [N], shape [node_count], vec3 (zeroed by the corrector).
+        force_t: Friction force of the increment [N], shape [node_count], vec3 (zeroed by the corrector).
+        inv_mass: 1/m per dof [1/kg], 0 on prescribed dofs (they do not yield to contact), shape [node_count], vec3.
+    """
+
+    nodes: wp.array
+    force_n: wp.array
+    force_t: wp.array
+    inv_mass: wp.array
+
+    @property
+    def count(self) -> int:
+        return self.nodes.shape[0]
+
+
+class ContactSystem:
+    """All contact pairs of a model, with the launches of one increment (DESIGN §2.3).
+
+    Attributes:
+        directions: Slave→master sets (two per crack with balanced weighting).
+        fused: Whether the kinematic increment runs as one launch (see the module); may be set before the first
+            step.
+        forces: The contact forces and nodes the corrector launch works on (launch-per-phase form).
+        method: ``"kinematic"`` or ``"penalty"`` (all pairs of a model use one).
+        nonconverged: Increments whose correction stopped at the iteration cap.
+        rebuilds: Candidate (hash-grid) rebuilds so far.
+        slid: Small sliding: slave-increments found beyond the small-sliding limit.
+    """
+
+    def __init__(self, model, state, fused: bool | None = None):
+        self.model = model
+        self.state = state
+        self.directions = _directions(model)
+        self._allocate(model)
+        self.method = self.directions[0].settings.method if self.directions else "kinematic"
+        if any(dr.settings.method != self.method for dr in self.directions):
+            raise ContactError("all contact pairs of one model must use the same method (kinematic or penalty).")
+        self.friction = any(dr.settings.mu > 0 for dr in self.directions)
+        self.friction_passes = max([dr.settings.friction_iterations for dr in self.directions
+                                    if dr.settings.mu > 0] + [0])
+        self.tolerance = min(dr.settings.tolerance for dr in self.directions)
+        self.max_iterations = max(dr.settings.max_iterations for dr in self.directions)
+        self.skin = min(dr.skin for dr in self.directions)
+        self.nonconverged = 0
+        self.rebuilds = 0
+        self.slid = 0
+        self._last = {}
+        self._iterations = 0
+        self._max_residual = 0.0
+        self._max_residual_relative = 0.0
+        self._latest = None  # the statistics as last read (see _read_stats)
+        self._unread = False  # an increment left its results in stats/istats until they are asked for
+        self._capturing = False  # set by the solver while it records a graph of increments
+        self._overrun_warned = False
+        self._slid_warned = False
+        self._stale = True
+        self.fused = model.device.is_cpu if fused is None else bool(fused)
+        # CPU arrays are host memory: one numpy view each serves every readback
+        self._views = (self.stats.numpy(), self.istats.numpy()) if model.device.is_cpu else None
+        self._phased = PhasedIncrement(self, state)
+        self._one_launch = {(energy, captured): contact_increment(self, state, energy, captured, record=True)
+                            for energy in (False, True) for captured in (False, True)} if self.directions else {}
+        self._penalty = [eval_penalty_contact_force(self, dr, state, record=True) for dr in self.directions]
+        self._sums = sum_contact_forces(self, self.sum_stats, record=True)
+
+    def _allocate(self, model) -> None:
+        """The system's device arrays: fixed model-side data, search buffers, constraints, forces, statistics."""
+        d = model.device
+        dirs = self.directions
+        counts = np.array([dr.count for dr in dirs], dtype=np.int64)
+        face_counts = np.array([dr.face_count for dr in dirs], dtype=np.int64)
+        firsts = np.concatenate([[0], np.cumsum(counts)]).astype(int)
+        face_firsts = np.concatenate([[0], np.cumsum(face_counts)]).astype(int)
+        self.constraint_count = C = int(firsts[-1])
+        self.face_count = F = int(face_firsts[-1])
+        n = model.node_count
+
+        def cat(parts, dtype, shape):
+            return np.concatenate(parts).astype(dtype) if parts else np.zeros(shape, dtype=dtype)
+
+        # model-side (fixed)
+        self.slave_node = wp.array(cat([dr.slave_ids for dr in dirs], np.int32, 0), dtype=wp.int32, device=d)
+        self.tolerance_length = wp.array(cat([dr.tolerance_length for dr in dirs], np.float32, 0),
+                                         dtype=wp.float32, device=d)
+        index = np.full((max(len(dirs), 1), n), -1, dtype=np.int32)  # node → its constraint in direction k
+        for k, dr in enumerate(dirs):
+            index[k, dr.slave_ids] = firsts[k] + np.arange(dr.count, dtype=np.int32)
+        self.constraint_of_node = wp.array(index, dtype=wp.int32, device=d)
+        face_ids = cat([dr.face_ids for dr in dirs], np.int32, (0, 4))
+        self.faces = wp.array(face_ids, dtype=wp.vec4i, device=d)
+        self.face_is_quad = wp.array((face_ids[:, 3] >= 0).astype(np.int32), dtype=wp.int32, device=d)
+        self.face_reach = wp.array(cat([dr.face_reach for dr in dirs], np.float32, 0), dtype=wp.float32, device=d)
+        ids = [dr.slave_ids for dr in dirs] + [dr.master_node_ids for dr in dirs]
+        self.node_ids = np.unique(np.concatenate(ids)) if ids else np.zeros(0, np.int64)
+        self.nodes = wp.array(self.node_ids.astype(np.int32), dtype=wp.int32, device=d)
+        prescribed = (model.bc_mask.numpy()[:, None] >> np.arange(3)) & 1
+        inv_mass = np.where(prescribed != 0, 0.0, 1.0 / model.mass_host[:, None])
+        self.inv_mass = wp.array(inv_mass.astype(np.float32), dtype=wp.vec3, device=d)
+        # search: face centroids at the last build (the hash grid's points) and the candidates found then
+        self.centroids = wp.zeros(F, dtype=wp.vec3, device=d)
+        self.candidates = wp.full((C, int(CANDIDATES_MAX)), -1, dtype=wp.int32, device=d)
+        self.candidate_count = wp.zeros(C, dtype=wp.int32, device=d)
+        self.u_at_build = wp.zeros(C, dtype=wp.vec3, device=d)
+        # per increment: face centroids in the predicted configuration, the constraints
+        self.face_centre = wp.zeros(F, dtype=wp.vec3, device=d)
+        self.c_slot = wp.zeros(C, dtype=wp.int32, device=d)  # candidate slot of the last partner face
+        self.c_face = wp.full(C, wp.vec4i(-1, -1, -1, -1), dtype=wp.vec4i, device=d)  # master nodes, −1 padded
+        self.c_weight = wp.zeros(C, dtype=wp.vec4, device=d)  # shape weights N_k
+        self.c_normal = wp.zeros(C, dtype=wp.vec3, device=d)  # unit normal n
+        self.c_gap = wp.zeros(C, dtype=wp.float32, device=d)  # overclosure still tolerated (planes: − offset) [m]
+        self.c_w = wp.zeros(C, dtype=wp.float32, device=d)  # inverse effective mass w [1/kg]
+        self.c_lambda = wp.zeros(C, dtype=wp.float32, device=d)  # normal force λ [N]
+        self.c_friction = wp.zeros(C, dtype=wp.vec3, device=d)  # friction force f_T [N]
+        self.c_partner = wp.full(C, -1, dtype=wp.int32, device=d)  # mirror constraint of a balanced pair
+        self.overclosure = wp.zeros(C, dtype=wp.float32, device=d)  # reference overclosure (state) [m]
+        # contact forces of the increment (normal, friction, one pass's change)
+        self.force_n = wp.zeros(n, dtype=wp.vec3, device=d)
+        self.force_t = wp.zeros(n, dtype=wp.vec3, device=d)
+        self.dforce = wp.zeros(n, dtype=wp.vec3, device=d)
+        self.stats = wp.zeros(kk.STAT_SLOTS, dtype=wp.float32, device=d)
+        self.istats = wp.zeros(kk.ISTAT_SLOTS, dtype=wp.int32, device=d)
+        self.sum_stats = wp.zeros(kk.STAT_SLOTS, dtype=wp.float32, device=d)
+        for k, dr in enumerate(dirs):
+            dr.place(self, k, int(firsts[k]), int(face_firsts[k]))
+        self.device_directions = wp.array([dr.struct for dr in dirs], dtype=kk.ContactDirection, device=d) \
+            if dirs else None
+        self.forces = ContactForces(self.nodes, self.force_n, self.force_t, self.inv_mass)
+
+    # --- statistics --------------------------------------------------------------------------------------------
+    def _read_stats(self):
+        """(stats, istats) as numpy arrays (views on the CPU, copies from a device), kept as the latest read: the
+        last read of an increment serves every question about it without another readback."""
+        self._latest = self._views if self._views is not None else (self.stats.numpy(), self.istats.numpy())
+        return self._latest
+
+    def _zero_slots(self, stat_slots, istat_slots) -> None:
+        """Zero chosen statistics slots: in place through the CPU views, by a copy back from a device."""
+        for array, slots, view in ((self.stats, stat_slots, 0), (self.istats, istat_slots, 1)):
+            if not slots:
+                continue
+            if self._views is not None:
+                self._views[view][list(slots)] = 0
+            else:
+                host = array.numpy()
+                host[list(slots)] = 0
+                array.assign(host)
+
+    def _settle(self) -> None:
+        """What the last kinematic increment did, from the statistics it left."""
+        if not self._unread:
+            return
+        self._unread = False
+        stats, istats = self._latest
+        active = int(istats[kk.ISTAT_ACTIVE])
+        self._last = {"active": active, "paired": int(istats[kk.ISTAT_PAIRED]),
+                      "penetration_predicted": float(stats[kk.STAT_MAX_PENETRATION])}
+        if active == 0:
+            self._iterations, self._max_residual, self._max_residual_relative = 0, 0.0, 0.0
+            self._last.update(iterations=0, residual_m=0.0)
+            return
+        self._iterations = int(istats[kk.ISTAT_ITERATIONS])
+        self._max_residual = float(stats[kk.STAT_RESIDUAL])
+        self._max_residual_relative = float(stats[kk.STAT_MAX_GAP])
+        self._last.update(iterations=self._iterations, residual_m=self._max_residual,
+                          residual_relative=self._max_residual_relative)
+
+    @property
+    def last(self) -> dict:
+        """The last increment: active and paired constraints, predicted penetration, iterations, residual [m]."""
+        self._settle()
+        return self._last
+
+    @property
+    def iterations(self) -> int:
+        """Normal-correction passes of the last increment (beyond the first)."""
+        self._settle()
+        return self._iterations
+
+    @property
+    def max_residual(self) -> float:
+        """Largest penetration left after the last increment's correction [m]."""
+        if self._unread:  # the run loop asks every step: no dictionary for that
+            stats, istats = self._latest
+            return float(stats[kk.STAT_RESIDUAL]) if istats[kk.ISTAT_ACTIVE] else 0.0
+        return self._max_residual
+
+    @property
+    def max_residual_relative(self) -> float:
+        """That residual relative to the local element size."""
+        self._settle()
+        return self._max_residual_relative
+
+    @property
+    def active(self) -> bool:
+        """Whether the last candidate update found a constraint to correct (launch-per-phase form)."""
+        return bool(self._latest[1][kk.ISTAT_ACTIVE])
+
+    def _report_nonconverged(self, increments: int, residual_relative: float | None = None) -> None:
+        """Count increments whose normal passes stopped at the iteration cap, with a warning."""
+        self.nonconverged += increments
+        if residual_relative is not None:
+            log.warning("kinematic contact did not converge in %d iterations: residual %.3g of the element size",
+                        self.max_iterations, residual_relative)
+        else:
+            log.warning("kinematic contact did not converge in %d iterations in %d increment(s) of a captured run",
+                        self.max_iterations, increments)
+
+    def _report_sliding(self) -> None:
+        """Small sliding broken: warn once, then keep counting silently (ISTAT_SLID is zeroed here)."""
+        count = int(self._read_stats()[1][kk.ISTAT_SLID])
+        self.slid += count
+        if not self._slid_warned:
+            self._slid_warned = True
+            log.warning("contact (sliding='small'): a slave node is more than %.0f %% of its face size away from the "
+                        "point it was paired with in the first increment; the small-sliding assumption no longer "
+                        "holds. Use sliding='finite' for this scene.", 100.0 * float(kk.SMALL_SLIDING_LIMIT))
+        self._zero_slots((), (kk.ISTAT_SLID,))
+
+    # --- search ------------------------------------------------------------------------------------------------
+    def rebuild(self) -> None:
+        """Refill the candidate buffers from a hash grid over the master-face centroids of the state's
+        configuration."""
+        self.istats.zero_()
+        if self.face_count:
+            eval_face_centroids(self, self.state, self.centroids)
+        for dr in self.directions:
+            if dr.grid is None:
+                continue
+            dr.grid.build(self.centroids[dr.face_first:dr.face_first + dr.face_count], dr.radius)
+            find_contact_candidates(self, dr, self.state)
+        overflow = int(self._read_stats()[1][kk.ISTAT_OVERFLOW])
+        if overflow:
+            raise ContactError(
+                f"contact search: {overflow} slave node(s) found more than {int(CANDIDATES_MAX)} candidate master "
+                "faces within the search radius; no pair is dropped silently. Reduce the search skin "
+                "(ContactSettings.skin) or check for a badly distorted crack-face mesh.")
+        self.rebuilds += 1
+        self._stale = False
+
+    # --- kinematic increment, one launch (DESIGN §1.8 steps 2–5) ---------------------------------------------------
+    def increment(self, energy: bool) -> None:
+        """Steps 2–5 on the predicted state (u*, v*, a*) in one launch, relaunched once after a candidate rebuild;
+        ``energy`` also adds the contact terms to state.energy."""
+        if self._capturing:  # no host in between: statistics are read after the captured run (end_captured)
+            self._one_launch[bool(energy), True].launch()
+            return
+        if self._stale:
+            self.rebuild()
+        cmd = self._one_launch[bool(energy), False]
+        cmd.launch()
+        stats, istats = self._read_stats()
+        if istats[kk.ISTAT_REBUILD]:
+            self.rebuild()
+            cmd.launch()
+            stats, istats = self._read_stats()
+        self._unread = True
+        if istats[kk.ISTAT_NONCONVERGED]:
+            self._report_nonconverged(1, float(stats[kk.STAT_MAX_GAP]))
+        if istats[kk.ISTAT_SLID]:
+            self._report_sliding()
+
+    # --- kinematic increment, launch per phase (steps 2, 3, 4; the corrector is the solver's) ----------------------
+    def update_candidates(self) -> None:
+        """Step 2 on the predicted state: projection (candidates rebuilt when stale) and mirror pairing."""
+        stats, istats = self._pair()
+        self._unread = True
+        if istats[kk.ISTAT_SLID]:
+            self._report_sliding()
+
+    def correct_normal(self) -> None:
+        """Step 3: normal passes until the convergence test stops them (reported at the iteration cap)."""
+        if not self.active:
+            return
+        for _ in range(self.max_iterations + 1):
+            self._phased.normal_pass()
+            stats, istats = self._read_stats()
+            if istats[kk.ISTAT_NORMAL_DONE]:
+                break
+        if istats[kk.ISTAT_NONCONVERGED]:
+            self._report_nonconverged(1, float(stats[kk.STAT_MAX_GAP]))
+
+    def correct_friction(self) -> None:
+        """Step 4: the friction passes (none at μ = 0)."""
+        if not self.active:
+            return
+        for _ in range(self.friction_passes):
+            self._phased.friction_pass()
+
+    def _pair(self):
+        """Project every slave in the state's configuration (rebuilding the candidates when stale)."""
+        if self._stale:
+            self.rebuild()
+        self._phased.predict()
+        stats, istats = self._read_stats()
+        if stats[kk.STAT_STALE] > 0.5 * self.skin:
+            self.rebuild()
+            self._phased.predict()
+            stats, istats = self._read_stats()
+        return stats, istats
+
+    # --- captured runs of increments (DESIGN §2.4) -----------------------------------------------------------------
+    @property
+    def capturable(self) -> bool:
+        """Whether increments can be replayed from a graph: the one-launch kinematic increment needs no host."""
+        return self.fused and self.method == "kinematic" and bool(self.directions)
+
+    def begin_captured(self) -> None:
+        """Before a captured run is recorded or replayed: fresh candidates if due, zeroed run statistics."""
+        if self._stale:
+            self.rebuild()
+        self._zero_slots((kk.STAT_STALE_RUN, kk.STAT_RESIDUAL_RUN), (kk.ISTAT_NONCONVERGED_RUN,))
+
+    def end_captured(self) -> float:
+        """After a captured run: count its non-converged increments, rebuild the candidates if the run went past
+        half the skin, and warn if it went past the full skin (pairs may have been missed). Returns the run's
+        largest residual penetration [m]."""
+        stats, istats = self._read_stats()
+        self._unread = True
+        missed = int(istats[kk.ISTAT_NONCONVERGED_RUN])
+        if missed:
+            self._report_nonconverged(missed)
+        stale = float(stats[kk.STAT_STALE_RUN])
+        if stale > self.skin and not self._overrun_warned:
+            self._overrun_warned = True
+            log.warning("contact: a crack node moved %.3g m (more than the search skin %.3g m) inside a captured "
+                        "run of increments; candidate faces may have been missed there. Run with graphs=False or a "
+                        "larger ContactSettings.skin for motions this fast.", stale, self.skin)
+        if stale > 0.5 * self.skin:
+            self.rebuild()
+        if istats[kk.ISTAT_SLID]:
+            self._report_sliding()
+        return float(stats[kk.STAT_RESIDUAL_RUN])
+
+    # --- penalty -----------------------------------------------------------------------------------------------
+    def eval_penalty_forces(self, energy: bool) -> None:
+        """DESIGN §1.10: f_N = k_p δ from u_n into state.f_contact (before the update). The work of f_contact is
+        booked by the nodal update like an external force's, so ``energy`` asks nothing more of this launch."""
+        self._unread = False
+        stats, istats = self._pair()
+        self._last = {"active": int(istats[kk.ISTAT_ACTIVE]), "paired": int(istats[kk.ISTAT_PAIRED]),
+                      "penetration_predicted": float(stats[kk.STAT_MAX_PENETRATION]), "iterations": 0,
+                      "residual_m": float(stats[kk.STAT_MAX_PENETRATION])}
+        self._max_residual = float(stats[kk.STAT_MAX_PENETRATION])
+        for cmd in self._penalty:
+            cmd.launch()
+
+    # --- outputs -----------------------------------------------------------------------------------------------
+    def crack_opening(self) -> np.ndarray:
+        """Normal gap of every slave node to its partner face [m] (> 0 open), 0 elsewhere, shape (node_count,)."""
+        opening = np.zeros(self.model.node_count)
+        for dr in self.directions:
+            if dr.count == 0:
+                continue
+            g = self._gaps(dr, "all", np.arange(dr.count))[:, 0]
+            ok = np.isfinite(g)
+            opening[dr.slave_ids[ok]] = np.maximum(g[ok], 0.0)
+        return opening
+
+    def crack_gaps(self, nodes) -> np.ndarray:
+        """(opening, sliding) [m] of chosen crack-face nodes at the end of the increment, shape (len(nodes), 2).
+
+        Opening is the normal gap to the partner face (> 0 open, < 0 a penetration left within tolerance);
+        sliding is the tangential relative displacement |(u_s − Σ N_k u_k)_T| since the start. NaN for a node
+        with no partner face. Each node is taken from the first contact direction where it is a slave.
+        """
+        nodes = np.asarray(nodes, dtype=np.int64)
+        out = np.full((nodes.size, 2), np.nan)
+        index = self.constraint_of_node.numpy()
+        for k, dr in enumerate(self.directions):
+            rows = index[k, nodes]
+            pick = np.flatnonzero((rows >= 0) & np.isnan(out[:, 0]))
+            if pick.size:
+                out[pick] = self._gaps(dr, tuple(nodes[pick].tolist()), rows[pick] - dr.first)
+        return out
+
+    def _gaps(self, dr, key, slaves: np.ndarray) -> np.ndarray:
+        """(opening, sliding) of direction ``dr``'s constraints ``slaves`` (its own numbering), buffers cached."""
+        cache = dr.gap_buffers
+        if key not in cache:
+            cache[key] = (wp.array((dr.first + np.asarray(slaves)).astype(np.int32), dtype=wp.int32,
+                                   device=self.model.device),
+                          wp.zeros((len(slaves), 2), dtype=wp.float32, device=self.model.device))
+        points, out = cache[key]
+        gather_crack_opening(self, self.state, points, out)
+        return out.numpy().astype(np.float64)
+
+    def resultants(self) -> tuple[float, float]:
+        """(Σ normal force, Σ friction force magnitude) [N] over all constraints, as applied in the last step."""
+        self.sum_stats.zero_()
+        self._sums.launch()
+        st = self.sum_stats.numpy()
+        return float(st[kk.STAT_NORMAL_FORCE]), float(st[kk.STAT_FRICTION_FORCE])
+
+
+def _directions(model) -> list[_Direction]:
+    """The slave→master directions of the model's contact definitions."""
+    directions = []
+    for c in model.contacts:
+        s = c.settings
+        if isinstance(c, CrackContactDefinition):
+            cr = c.crack
+            front = set(np.asarray(cr.front_nodes).tolist())
+            minus = np.array([i for i in cr.minus_nodes if i not in front], dtype=np.int64)
+            plus = np.array([i for i in cr.plus_nodes if i not in front], dtype=np.int64)
+            size_minus = face_geometry.node_sizes(model.coords, cr.minus_faces, minus)
+            size_plus = face_geometry.node_sizes(model.coords, cr.plus_faces, plus)
+            if s.weighting == "balanced":
+                a = _Direction(f"{cr.name}:-", model, minus, s, 0.5, faces=cr.plus_faces, slave_size=size_minus)
+                b = _Direction(f"{cr.name}:+", model, plus, s, 0.5, faces=cr.minus_faces, slave_size=size_plus)
+                a.mirror, b.mirror = b, a
+                directions += [a, b]
+            else:
+                directions.append(_Direction(f"{cr.name}:-", model, minus, s, 1.0, faces=cr.plus_faces,
+                                             slave_size=size_minus))
+        else:
+            nodes = model.node_set(c.nodes, where=f"rigid plane '{c.name}'")
+            size = np.full(nodes.size, _mesh_size(model))
+            directions.append(_Direction(c.name, model, nodes, s, 1.0, plane=(c.point, c.normal), slave_size=size))
+    return directions
+
+
+def _mesh_size(model) -> float:
+    """A characteristic element size of the model [m] (cube root of the mean element volume)."""
+    return float(np.cbrt(model.mass_host.sum() / max(model.element_count, 1) /
+                         np.mean([b.material.rho for b in model.blocks])))
