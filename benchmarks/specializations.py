@@ -168,15 +168,15 @@ def main(argv=None):
     row("contact increment in one launch (vs a launch per phase)", t_stepping, per_step(stepping, 1000),
         "sandwich, 20 % crack, both stepping one by one")
     c.fused = True
-    original = c.correct
+    original = c.increment
 
     def always_rebuild(energy):
         c._stale = True
         original(energy)
 
-    c.correct = always_rebuild
+    c.increment = always_rebuild
     t_rebuild = per_step(stepping, 1000)
-    c.correct = original
+    c.increment = original
     row("HashGrid rebuild only past half the skin (vs every step)", t_stepping, t_rebuild)
     row("captured graphs with contact (vs stepping)", t_default, t_stepping, "sandwich, 20 % crack")
     m_nc, _ = co.build(0.2, False, 80, 2, 0.0, "cpu")

@@ -7,8 +7,8 @@ import pytest
 
 from warpcrack import Isotropic
 from warpcrack import elements as el
-from warpcrack.crack import (LOCAL_FACES, Crack, FaceRegion, NodeSetRegion, PlaneRegion, _area_vectors, _nodal_areas,
-                             split_crack)
+from warpcrack.crack import LOCAL_FACES, Crack, FaceRegion, NodeSetRegion, PlaneRegion, split_crack
+from warpcrack.faces import area_vectors, nodal_areas
 from warpcrack.mesh import Layer, Mesh, MeshError, box_mesh
 
 LENGTH, WIDTH = 8.0, 2.0  # [m]; unit-ish sizes keep the geometry exact in float64
@@ -83,7 +83,7 @@ def check_split(mesh: Mesh, new: Mesh, crack: Crack, plus_element: np.ndarray, r
     plus_xyz, minus_xyz = new.points[crack.plus_faces], new.points[crack.minus_faces]
     for p, q in zip(plus_xyz, minus_xyz):
         assert np.allclose(np.sort(p, axis=0), np.sort(q, axis=0), rtol=0, atol=COORD_TOL)
-    a_plus, a_minus = _area_vectors(plus_xyz), _area_vectors(minus_xyz)
+    a_plus, a_minus = area_vectors(plus_xyz), area_vectors(minus_xyz)
     assert np.allclose(a_plus, -a_minus, rtol=0, atol=COORD_TOL)
     assert np.all(np.isin(crack.minus_faces, np.union1d(originals, crack.front_nodes)))
     # tributary areas: aligned with the node lists, positive, adding up to the region area on each side
@@ -113,7 +113,7 @@ def test_local_faces_point_outward(cell_type):
     X = X + 0.1 * rng.standard_normal(X.shape)  # a distorted element, still of positive volume
     assert volumes(Mesh(X, cell_type, np.arange(len(X))[None], [0], ["a"]))[0] > 0
     faces = X[LOCAL_FACES[cell_type]]
-    a = _area_vectors(faces)
+    a = area_vectors(faces)
     outward = faces.mean(axis=1) - X.mean(axis=0)
     assert np.all(np.einsum("fi,fi->f", a, outward) > 0)
     assert np.allclose(a.sum(axis=0), 0.0, atol=1e-12)  # a closed surface (exact for the hex's face bivectors)
@@ -123,19 +123,19 @@ def test_local_faces_point_outward(cell_type):
 
 def test_local_faces_point_outward_in_box_meshes(beam):
     X = beam.points[beam.cells[:, LOCAL_FACES[beam.cell_type]]]  # (m, nf, nv, 3)
-    a = _area_vectors(X.reshape(-1, *X.shape[2:])).reshape(*X.shape[:2], 3)
+    a = area_vectors(X.reshape(-1, *X.shape[2:])).reshape(*X.shape[:2], 3)
     outward = X.mean(axis=2) - centroids(beam)[:, None, :]
     assert np.all(np.einsum("mfi,mfi->mf", a, outward) > 0)
 
 
-def test_nodal_areas():
+def testnodal_areas():
     rectangle = np.array([[[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0]]], float)
-    assert np.allclose(_nodal_areas(rectangle), 0.5)
+    assert np.allclose(nodal_areas(rectangle), 0.5)
     trapezoid = np.array([[[0, 0, 0], [2, 0, 0], [1, 1, 0], [0, 1, 0]]], float)
     # x = s (2 − t), y = t on the unit square: ∫ N_I (2 − t) ds dt = 5/12 at the bottom nodes, 1/3 at the top
-    assert np.allclose(_nodal_areas(trapezoid)[0], [5 / 12, 5 / 12, 1 / 3, 1 / 3], rtol=AREA_RTOL, atol=0)
+    assert np.allclose(nodal_areas(trapezoid)[0], [5 / 12, 5 / 12, 1 / 3, 1 / 3], rtol=AREA_RTOL, atol=0)
     triangle = np.array([[[0, 0, 0], [3, 0, 0], [0, 2, 0]]], float)
-    assert np.allclose(_nodal_areas(triangle), 1.0)
+    assert np.allclose(nodal_areas(triangle), 1.0)
 
 
 # --- splitting ---------------------------------------------------------------------------------------------------

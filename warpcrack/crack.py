@@ -45,6 +45,7 @@ import logging
 
 import numpy as np
 
+from . import faces as face_geometry
 from .mesh import Mesh, MeshError
 
 __all__ = ["Crack", "FaceRegion", "LOCAL_FACES", "NodeSetRegion", "PlaneRegion", "split_crack"]
@@ -89,42 +90,6 @@ def _axis_name(normal: np.ndarray) -> str | None:
     """'x', 'y' or 'z' if the unit normal is (±) that axis, else None."""
     k = int(np.argmax(np.abs(normal)))
     return "xyz"[k] if abs(abs(normal[k]) - 1.0) < 1e-12 else None
-
-
-def _area_vectors(X: np.ndarray) -> np.ndarray:
-    """Right-hand-rule area vectors of faces, X of shape (F, 4, 3) (planar-quad formula) or (F, 3, 3)."""
-    if X.shape[1] == 4:
-        return 0.5 * np.cross(X[:, 2] - X[:, 0], X[:, 3] - X[:, 1])
-    return 0.5 * np.cross(X[:, 1] - X[:, 0], X[:, 2] - X[:, 0])
-
-
-def _face_sizes(X: np.ndarray) -> np.ndarray:
-    """Longest edge of each face [m], X of shape (F, nv, 3)."""
-    return np.linalg.norm(np.roll(X, -1, axis=1) - X, axis=2).max(axis=1)
-
-
-_GAUSS = 1.0 / np.sqrt(3.0)
-_QUAD_REF = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
-
-
-def _nodal_areas(X: np.ndarray) -> np.ndarray:
-    """Tributary area ∫ N_I dA of each face node [m²], shape (F, nv).
-
-    Quads: bilinear shape functions, 2×2 Gauss; triangles: a third of the area each.
-    """
-    if X.shape[1] == 3:
-        area = np.linalg.norm(_area_vectors(X), axis=1)
-        return np.repeat(area[:, None] / 3.0, 3, axis=1)
-    weights = np.zeros(X.shape[:2])
-    for xi in (-_GAUSS, _GAUSS):
-        for eta in (-_GAUSS, _GAUSS):
-            N = 0.25 * (1.0 + _QUAD_REF[:, 0] * xi) * (1.0 + _QUAD_REF[:, 1] * eta)
-            dN_dxi = 0.25 * _QUAD_REF[:, 0] * (1.0 + _QUAD_REF[:, 1] * eta)
-            dN_deta = 0.25 * _QUAD_REF[:, 1] * (1.0 + _QUAD_REF[:, 0] * xi)
-            jac = np.linalg.norm(np.cross(np.einsum("I,fIj->fj", dN_dxi, X), np.einsum("I,fIj->fj", dN_deta, X)),
-                                 axis=1)
-            weights += jac[:, None] * N[None, :]  # Gauss weights are 1
-    return weights
 
 
 def _components(vertex_count: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.ndarray]:
@@ -434,7 +399,7 @@ class PlaneRegion:
         loose = _GEOMETRIC_TOLERANCE * np.linalg.norm(np.ptp(mesh.points, axis=0))
         candidates = np.flatnonzero(np.abs(d[topo.face_nodes]).max(axis=1) <= loose)
         X = mesh.points[topo.face_nodes[candidates]]
-        tol = _GEOMETRIC_TOLERANCE * _face_sizes(X)
+        tol = _GEOMETRIC_TOLERANCE * face_geometry.longest_edges(X)
         on_plane = np.abs(d[topo.face_nodes[candidates]]).max(axis=1) <= tol
         candidates, X, tol = candidates[on_plane], X[on_plane], tol[on_plane]
         centroid_uv = self.uv(X.mean(axis=1))
@@ -443,7 +408,7 @@ class PlaneRegion:
             raise MeshError(self._touches_nothing(mesh, d, candidates, centroid_uv))
         faces = candidates[inside]
         # the '−' element is the one whose outward normal points along +n
-        a0 = _area_vectors(mesh.points[topo.face_nodes[faces]])
+        a0 = face_geometry.area_vectors(mesh.points[topo.face_nodes[faces]])
         minus = np.where(a0 @ self.normal > 0.0, 0, 1)
         return _Selection(faces, minus, self.normal)
 
@@ -547,7 +512,7 @@ def _orient_region(points: np.ndarray, topo: _Topology, faces: np.ndarray, refer
     '−' normals point along the reference direction (else the principal normal, largest component positive).
     """
     nodes = topo.face_nodes[faces]
-    area = _area_vectors(points[nodes])
+    area = face_geometry.area_vectors(points[nodes])
     F, nv = nodes.shape
     key, rising = _edge_keys(nodes, points.shape[0])
     key, rising = key.ravel(), rising.ravel()
@@ -762,7 +727,7 @@ def split_crack(mesh: Mesh, region, name: str = "crack", allow_separation: bool 
 
     def nodes_and_areas(face_nodes):
         ids, inverse = np.unique(face_nodes, return_inverse=True)
-        areas = np.bincount(inverse.ravel(), weights=_nodal_areas(new_points[face_nodes]).ravel(),
+        areas = np.bincount(inverse.ravel(), weights=face_geometry.nodal_areas(new_points[face_nodes]).ravel(),
                             minlength=ids.size)
         return ids, areas
 

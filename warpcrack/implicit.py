@@ -38,6 +38,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from . import faces as face_geometry
 from .modal import assemble_stiffness, lumped_mass_vector
 from .output import ContactRecorder, EnergyRecord, EnergyRecorder, history_header
 from .solver import DivergenceError, RunResult
@@ -49,21 +50,6 @@ log = logging.getLogger(__name__)
 
 class ActiveSetError(RuntimeError):
     """The contact active set did not settle in a step (what the method study saw)."""
-
-
-def _face_normals_at_nodes(points, faces, nodes):
-    """Unit outward normal of a face set averaged at each of ``nodes`` (area weighted)."""
-    faces = np.asarray(faces)
-    a, b, c = points[faces[:, 0]], points[faces[:, 1]], points[faces[:, 2]]
-    n = np.cross(b - a, c - a)
-    if faces.shape[1] == 4:
-        d = points[faces[:, 3]]
-        n = n + np.cross(c - a, d - a)
-    acc = np.zeros((points.shape[0], 3))
-    for k in range(faces.shape[1]):
-        np.add.at(acc, faces[:, k], n)
-    out = acc[nodes]
-    return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
 def contact_constraints(model):
@@ -82,7 +68,7 @@ def contact_constraints(model):
         if isinstance(c, CrackContactDefinition):
             twins = np.asarray(c.crack.twins)
             s, p = twins[:, 0], twins[:, 1]
-            n = _face_normals_at_nodes(model.coords, c.crack.plus_faces, p)
+            n = face_geometry.node_normals(model.coords, c.crack.plus_faces, p)
             for k in range(s.size):
                 for j in range(3):  # δ = (x_p − x_s)·n, the twins start coincident
                     rows += [r, r]

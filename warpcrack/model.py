@@ -744,6 +744,7 @@ def _warn_crack_overclosure(model) -> None:
     apart, which is almost never what a mesh meant."""
     from scipy.spatial import cKDTree
 
+    from . import faces as face_geometry
     from .contact import CrackContactDefinition
 
     X = model.coords
@@ -757,11 +758,8 @@ def _warn_crack_overclosure(model) -> None:
             continue
         F = X[faces]
         centre = F.mean(axis=1)
-        if faces.shape[1] == 4:
-            area = 0.5 * np.cross(F[:, 2] - F[:, 0], F[:, 3] - F[:, 1])
-        else:
-            area = 0.5 * np.cross(F[:, 1] - F[:, 0], F[:, 2] - F[:, 0])
-        size = np.sqrt(np.linalg.norm(area, axis=1))
+        area = face_geometry.area_vectors(F)
+        size = face_geometry.sizes(F)
         normal = area / np.maximum(np.linalg.norm(area, axis=1), 1e-300)[:, None]  # outward of '+': toward '−'
         _, f = cKDTree(centre).query(X[slaves])
         d = centre[f] - X[slaves]

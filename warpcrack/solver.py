@@ -21,8 +21,8 @@ import warp as wp
 
 from .kernels.hex8r import eval_hex8r_internal_force_kernel
 from .kernels.integrate import (CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY, advance_clock,
-                                correct_central_difference, integrate_central_difference_kernel, integrate_free_nodes_kernel,
-                                prepare_special_nodes_kernel)
+                                correct_central_difference, integrate_central_difference_kernel,
+                                integrate_free_nodes_kernel, prepare_special_nodes_kernel)
 from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .model import Model, State
 from .output import (ContactRecorder, CrackPointRecorder, EnergyRecorder, FieldWriter, HistoryRecorder,
