@@ -1,7 +1,17 @@
-"""Central-difference update with half-step velocities (DESIGN §1.2, E2–E4) and the device clock.
+"""Central-difference update with half-step velocities (DESIGN §1.2, E2–E4), its contact corrector (§1.8 step 5)
+and the device clock.
 
-The clock is a float64 array ``[t_n, Δt_n, Δt_{n+1}, n]``: Δt_n = t_n − t_{n−1} (0 before the first step, which
-turns E3 into v_{½} = v_0 + ½Δt a_0) and Δt_{n+1} = t_{n+1} − t_n.
+One family: ``step_sizes`` gives the step sizes of an increment from the clock (with the first-step rule), the
+predictors (``integrate_central_difference``, the split update of DESIGN §2.4 ``integrate_listed_nodes`` +
+``integrate_free_nodes`` + ``store_listed_nodes``) share ``half_step_velocity`` (E3) and ``work_increments``, and the
+corrector ``correct_node`` brings a predicted node up to date with its contact force.
+
+The clock is a float64 array of ``CLOCK_SLOTS`` slots ``[t_n, Δt_n, Δt_{n+1}, n]``: Δt_n = t_n − t_{n−1} (0 before
+the first step) and Δt_{n+1} = t_{n+1} − t_n.
+
+Kernel arguments are grouped ``# Model:`` (fixed), ``# Control:`` (loads), ``# In:`` (read) and ``# Out:``
+(written); an ``_out`` array that the kernel also reads is updated in place. The force accumulators ``f_int``,
+``f_damp`` and ``f_contact`` are zeroed by the update that consumes them, for the next step's accumulation.
 """
 
 import functools
@@ -9,15 +19,16 @@ import functools
 import warp as wp
 
 from . import MODULE_OPTIONS
-from .amplitude import amplitude_value
+from .amplitude import ControlArrays, amplitude_value, nodal_external_force
 from .energy import E_KINETIC, E_KINETIC_NODAL, E_STRAIN, W_CONTACT, W_DAMPING, W_EXTERNAL, W_FRICTION
 
 wp.set_module_options(MODULE_OPTIONS)
 
-CLOCK_TIME = wp.constant(0)
-CLOCK_DT_PREV = wp.constant(1)
-CLOCK_DT_NEXT = wp.constant(2)
-CLOCK_STEP = wp.constant(3)
+CLOCK_TIME = wp.constant(0)  # t_n [s]
+CLOCK_DT_PREV = wp.constant(1)  # Δt_n [s], 0 before the first step
+CLOCK_DT_NEXT = wp.constant(2)  # Δt_{n+1} [s]
+CLOCK_STEP = wp.constant(3)  # n
+CLOCK_SLOTS = 4
 
 CONTACT_NONE = 0  # no contact in the scene
 CONTACT_KINEMATIC = 1  # keep f_ext and f_damp of the contact nodes for the corrector's energy terms
@@ -47,31 +58,19 @@ def step_sizes(clock: wp.array(dtype=wp.float64)):
 
 
 @wp.kernel
-def advance_clock(clock: wp.array(dtype=wp.float64)):
+def advance_clock(clock_out: wp.array(dtype=wp.float64)):
     """t_{n+1} = t_n + Δt_{n+1}; the step just taken becomes Δt_n of the next one."""
-    clock[CLOCK_TIME] = clock[CLOCK_TIME] + clock[CLOCK_DT_NEXT]
-    clock[CLOCK_DT_PREV] = clock[CLOCK_DT_NEXT]
-    clock[CLOCK_STEP] = clock[CLOCK_STEP] + wp.float64(1.0)
+    clock_out[CLOCK_TIME] = clock_out[CLOCK_TIME] + clock_out[CLOCK_DT_NEXT]
+    clock_out[CLOCK_DT_PREV] = clock_out[CLOCK_DT_NEXT]
+    clock_out[CLOCK_STEP] = clock_out[CLOCK_STEP] + wp.float64(1.0)
 
 
 @wp.func
-def nodal_external_force(
-    i: int,
-    t: wp.float64,
-    load_offsets: wp.array(dtype=wp.int32),
-    load_force: wp.array(dtype=wp.vec3),
-    load_amplitude: wp.array(dtype=wp.int32),
-    amp_kind: wp.array(dtype=wp.int32),
-    amp_params: wp.array2d(dtype=wp.float64),
-    table_t: wp.array(dtype=wp.float64),
-    table_v: wp.array(dtype=wp.float64),
-) -> wp.vec3:
-    """Σ_k a_k(t) F_k over the nodal loads on node i (CSR by node)."""
-    f = wp.vec3(0.0)
-    for k in range(load_offsets[i], load_offsets[i + 1]):
-        amp = amplitude_value(load_amplitude[k], t, amp_kind, amp_params, table_t, table_v)
-        f += wp.float32(amp) * load_force[k]
-    return f
+def half_step_velocity(v_state: wp.vec3, acc: wp.vec3, h: wp.float32, lag: wp.float32):
+    """DESIGN §1.2 E3: (v_{n−½}, v_{n+½} = v_{n−½} + h a_n) from the state's velocity, with h and lag of
+    ``step_sizes`` (lag ≠ 0 only on the first step, where the state holds v_0)."""
+    v_old = v_state - lag * acc
+    return v_old, v_old + h * acc
 
 
 @wp.func
@@ -81,10 +80,7 @@ def prescribed_motion(
     bc_mask: wp.array(dtype=wp.int32),
     bc_velocity: wp.array(dtype=wp.vec3),
     bc_amplitude: wp.array(dtype=wp.int32),
-    amp_kind: wp.array(dtype=wp.int32),
-    amp_params: wp.array2d(dtype=wp.float64),
-    table_t: wp.array(dtype=wp.float64),
-    table_v: wp.array(dtype=wp.float64),
+    control: ControlArrays,
     m: wp.float32,
     h: wp.float32,
     v_old: wp.vec3,
@@ -97,7 +93,7 @@ def prescribed_motion(
     external work, so it enters f_e: f_e = m a + f_rest with f_rest = f_int + f_damp − f_c. Returns (a, v, f_e)."""
     mask = bc_mask[i]
     if mask != 0:
-        amp = amplitude_value(bc_amplitude[i], t_half, amp_kind, amp_params, table_t, table_v)
+        amp = amplitude_value(bc_amplitude[i], t_half, control)
         v_p = wp.float32(amp) * bc_velocity[i]
         for k in range(3):
             if (mask >> k) & 1:
@@ -105,13 +101,6 @@ def prescribed_motion(
                 acc[k] = (v_new[k] - v_old[k]) / h
                 f_e[k] = m * acc[k] + f_rest[k]
     return acc, v_new, f_e
-
-
-@wp.func
-def half_step_velocity(v_state: wp.vec3, acc: wp.vec3, h: wp.float32, lag: wp.float32):
-    """DESIGN §1.2 E3: (v_{n−½}, v_{n+½} = v_{n−½} + h a_n) from the state's velocity, h and lag of ``step_sizes``."""
-    v_old = v_state - lag * acc
-    return v_old, v_old + h * acc
 
 
 @wp.func
@@ -124,10 +113,7 @@ def velocity_update(
     bc_mask: wp.array(dtype=wp.int32),
     bc_velocity: wp.array(dtype=wp.vec3),
     bc_amplitude: wp.array(dtype=wp.int32),
-    amp_kind: wp.array(dtype=wp.int32),
-    amp_params: wp.array2d(dtype=wp.float64),
-    table_t: wp.array(dtype=wp.float64),
-    table_v: wp.array(dtype=wp.float64),
+    control: ControlArrays,
     m: wp.float32,
     v_state: wp.vec3,
     f_e: wp.vec3,
@@ -140,240 +126,8 @@ def velocity_update(
     acc = (f_e - f_i - f_d + f_c) * (wp.float32(1.0) / m)
     v_old, v_new = half_step_velocity(v_state, acc, h, lag)
     acc, v_new, f_e = prescribed_motion(i, t + wp.float64(0.5) * wp.float64(dt_next), bc_mask, bc_velocity,
-                                        bc_amplitude, amp_kind, amp_params, table_t, table_v, m, h, v_old,
-                                        f_i + f_d - f_c, acc, v_new, f_e)
+                                        bc_amplitude, control, m, h, v_old, f_i + f_d - f_c, acc, v_new, f_e)
     return acc, v_old, v_new, f_e
-
-
-@functools.cache
-def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool, contact: int = 0,
-                                        damping: bool = True):
-    """Nodal update kernel, specialised at build time (DESIGN §2.4).
-
-    Args:
-        energy: Also add this step's kinetic, strain and work terms (values at t_n) into the energy array.
-        alpha_damping: Include the mass-proportional Rayleigh force α m v_{n−½}.
-        gravity: Include the body force m g.
-        damping: Some damping force exists (α, β, bulk viscosity or viscous hourglass); without it f_damp and the
-            damping work are neither read nor written.
-        contact: ``CONTACT_NONE``, ``CONTACT_KINEMATIC`` (this update is the predictor, DESIGN §1.8 step 1) or
-            ``CONTACT_PENALTY``.
-    """
-
-    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
-    def integrate_central_difference(
-        # Model:
-        mass: wp.array(dtype=wp.float32),
-        bc_mask: wp.array(dtype=wp.int32),
-        bc_velocity: wp.array(dtype=wp.vec3),
-        bc_amplitude: wp.array(dtype=wp.int32),
-        gravity_accel: wp.vec3,
-        alpha: wp.float32,
-        # Control:
-        load_offsets: wp.array(dtype=wp.int32),
-        load_force: wp.array(dtype=wp.vec3),
-        load_amplitude: wp.array(dtype=wp.int32),
-        amp_kind: wp.array(dtype=wp.int32),
-        amp_params: wp.array2d(dtype=wp.float64),
-        table_t: wp.array(dtype=wp.float64),
-        table_v: wp.array(dtype=wp.float64),
-        clock: wp.array(dtype=wp.float64),
-        # Data in/out:
-        f_int: wp.array(dtype=wp.vec3),
-        f_damp: wp.array(dtype=wp.vec3),
-        u: wp.array(dtype=wp.vec3),
-        v_half: wp.array(dtype=wp.vec3),
-        w_ext: wp.array(dtype=wp.float64),
-        w_damp: wp.array(dtype=wp.float64),
-        f_contact: wp.array(dtype=wp.vec3),
-        w_contact: wp.array(dtype=wp.float64),
-        # Out:
-        a: wp.array(dtype=wp.vec3),
-        f_ext_n: wp.array(dtype=wp.vec3),
-        f_damp_n: wp.array(dtype=wp.vec3),
-        energy_out: wp.array(dtype=wp.float64),
-    ):
-        i = wp.tid()
-        t = clock[CLOCK_TIME]
-        dt_prev, dt_next, h, tau, lag = step_sizes(clock)
-        m = mass[i]
-
-        f_e = wp.vec3(0.0)
-        if load_offsets[i + 1] > load_offsets[i]:  # few nodes are loaded
-            f_e = nodal_external_force(i, t, load_offsets, load_force, load_amplitude, amp_kind, amp_params,
-                                       table_t, table_v)
-        if wp.static(gravity):
-            f_e += m * gravity_accel
-        v_old = v_half[i]
-        f_d = wp.vec3(0.0)
-        if wp.static(damping):
-            f_d = f_damp[i]
-        if wp.static(alpha_damping):
-            f_d += alpha * m * v_old
-        f_i = f_int[i]
-        f_c = wp.vec3(0.0)
-        if wp.static(contact == CONTACT_PENALTY):
-            f_c = f_contact[i]
-            f_contact[i] = wp.vec3(0.0)
-
-        acc, v_old, v_new, f_e = velocity_update(i, t, dt_next, h, lag, bc_mask, bc_velocity, bc_amplitude,
-                                                 amp_kind, amp_params, table_t, table_v, m, v_old, f_e, f_i, f_d,
-                                                 f_c)
-
-        # E4: u_{n+1} = u_n + Δt_{n+1} v_{n+½}
-        u_old = u[i]
-        u_new = u_old + dt_next * v_new
-        du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
-        if wp.static(energy):
-            # energies at t_n: E_kin = ½ m v_{n−½}·v_{n+½} (the form E2–E4 conserve), work up to t_n, i.e. the
-            # increments of the steps before plus the first half, f_n·½Δt_n v_{n−½}, of this one
-            v_n = v_new - wp.float32(0.5) * dt_next * acc
-            wp.atomic_add(energy_out, E_KINETIC, wp.float64(wp.float32(0.5) * m * wp.dot(v_old, v_new)))
-            wp.atomic_add(energy_out, E_KINETIC_NODAL, wp.float64(wp.float32(0.5) * m * wp.dot(v_n, v_n)))
-            wp.atomic_add(energy_out, E_STRAIN, wp.float64(wp.float32(0.5) * wp.dot(u_old, f_i)))
-            wp.atomic_add(energy_out, W_EXTERNAL, w_ext[i] + wp.float64(wp.dot(f_e, du_before)))
-            if wp.static(damping):
-                wp.atomic_add(energy_out, W_DAMPING, w_damp[i] + wp.float64(wp.dot(f_d, du_before)))
-            if wp.static(contact == CONTACT_PENALTY):
-                wp.atomic_add(energy_out, W_CONTACT, -(w_contact[i] + wp.float64(wp.dot(f_c, du_before))))
-        # most nodes carry no external force: their work stays zero without a float64 read-modify-write
-        if f_e[0] != 0.0 or f_e[1] != 0.0 or f_e[2] != 0.0:
-            w_ext[i] = w_ext[i] + wp.float64(wp.dot(f_e, du))
-        if wp.static(damping):
-            w_damp[i] = w_damp[i] + wp.float64(wp.dot(f_d, du))
-        if wp.static(contact == CONTACT_PENALTY):
-            w_contact[i] = w_contact[i] + wp.float64(wp.dot(f_c, du))
-        if wp.static(contact == CONTACT_KINEMATIC):
-            f_ext_n[i] = f_e
-            if wp.static(damping):
-                f_damp_n[i] = f_d
-
-        u[i] = u_new
-        v_half[i] = v_new
-        a[i] = acc
-        f_int[i] = wp.vec3(0.0)
-        if wp.static(damping):
-            f_damp[i] = wp.vec3(0.0)
-
-    return integrate_central_difference
-
-
-@functools.cache
-def integrate_free_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: bool = True):
-    """The update of a step without energy bookkeeping for a node with no load, no prescribed dof and no gravity
-    (DESIGN §2.4): the hot loop over all nodes, without the branches of the general kernel. The few loaded or
-    prescribed nodes are prepared before it by ``prepare_special_nodes_kernel`` so that this same update gives
-    them the general kernel's result. Arguments as in ``integrate_central_difference_kernel``."""
-
-    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
-    def integrate_free_nodes(
-        mass: wp.array(dtype=wp.float32),
-        alpha: wp.float32,
-        clock: wp.array(dtype=wp.float64),
-        f_int: wp.array(dtype=wp.vec3),
-        f_damp: wp.array(dtype=wp.vec3),
-        u: wp.array(dtype=wp.vec3),
-        v_half: wp.array(dtype=wp.vec3),
-        w_damp: wp.array(dtype=wp.float64),
-        f_contact: wp.array(dtype=wp.vec3),
-        w_contact: wp.array(dtype=wp.float64),
-        a: wp.array(dtype=wp.vec3),
-        f_damp_n: wp.array(dtype=wp.vec3),
-    ):
-        i = wp.tid()
-        dt_prev, dt_next, h, tau, lag = step_sizes(clock)
-        m = mass[i]
-        v_old = v_half[i]
-        f_d = wp.vec3(0.0)
-        if wp.static(damping):
-            f_d = f_damp[i]
-        if wp.static(alpha_damping):
-            f_d += alpha * m * v_old
-        f_c = wp.vec3(0.0)
-        if wp.static(contact == CONTACT_PENALTY):
-            f_c = f_contact[i]
-            f_contact[i] = wp.vec3(0.0)
-        acc = (f_c - f_int[i] - f_d) * (wp.float32(1.0) / m)
-        v_old, v_new = half_step_velocity(v_old, acc, h, lag)
-        u[i] = u[i] + dt_next * v_new
-        if wp.static(damping or contact == CONTACT_PENALTY):
-            du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
-            if wp.static(damping):
-                w_damp[i] = w_damp[i] + wp.float64(wp.dot(f_d, du))
-            if wp.static(contact == CONTACT_PENALTY):
-                w_contact[i] = w_contact[i] + wp.float64(wp.dot(f_c, du))
-        if wp.static(contact == CONTACT_KINEMATIC and damping):
-            f_damp_n[i] = f_d
-        v_half[i] = v_new
-        a[i] = acc
-        f_int[i] = wp.vec3(0.0)
-        if wp.static(damping):
-            f_damp[i] = wp.vec3(0.0)
-
-    return integrate_free_nodes
-
-
-@functools.cache
-def prepare_special_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: bool = True):
-    """For the loaded and prescribed nodes (one thread each): the general kernel's a_n, v_{n+½} and f_ext (load
-    plus reaction), its external work and f_ext_n; then f_int (and f_damp) rewritten so that
-    ``integrate_free_nodes`` — which follows — computes exactly that a_n and the same damping and contact work."""
-
-    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
-    def prepare_special_nodes(
-        nodes: wp.array(dtype=wp.int32),
-        mass: wp.array(dtype=wp.float32),
-        bc_mask: wp.array(dtype=wp.int32),
-        bc_velocity: wp.array(dtype=wp.vec3),
-        bc_amplitude: wp.array(dtype=wp.int32),
-        alpha: wp.float32,
-        load_offsets: wp.array(dtype=wp.int32),
-        load_force: wp.array(dtype=wp.vec3),
-        load_amplitude: wp.array(dtype=wp.int32),
-        amp_kind: wp.array(dtype=wp.int32),
-        amp_params: wp.array2d(dtype=wp.float64),
-        table_t: wp.array(dtype=wp.float64),
-        table_v: wp.array(dtype=wp.float64),
-        clock: wp.array(dtype=wp.float64),
-        v_half: wp.array(dtype=wp.vec3),
-        f_contact: wp.array(dtype=wp.vec3),
-        f_int: wp.array(dtype=wp.vec3),
-        f_damp: wp.array(dtype=wp.vec3),
-        w_ext: wp.array(dtype=wp.float64),
-        f_ext_n: wp.array(dtype=wp.vec3),
-    ):
-        i = nodes[wp.tid()]
-        t = clock[CLOCK_TIME]
-        dt_prev, dt_next, h, tau, lag = step_sizes(clock)
-        m = mass[i]
-        f_e = nodal_external_force(i, t, load_offsets, load_force, load_amplitude, amp_kind, amp_params, table_t,
-                                   table_v)
-        v_old = v_half[i]
-        f_d = wp.vec3(0.0)
-        if wp.static(damping):
-            f_d = f_damp[i]
-        if wp.static(alpha_damping):
-            f_d += alpha * m * v_old
-        f_c = wp.vec3(0.0)
-        if wp.static(contact == CONTACT_PENALTY):
-            f_c = f_contact[i]
-        first = lag != wp.float32(0.0)
-        acc, v_old, v_new, f_e = velocity_update(i, t, dt_next, h, lag, bc_mask, bc_velocity, bc_amplitude,
-                                                 amp_kind, amp_params, table_t, table_v, m, v_old, f_e, f_int[i],
-                                                 f_d, f_c)
-        du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
-        w_ext[i] = w_ext[i] + wp.float64(wp.dot(f_e, du))
-        if wp.static(contact == CONTACT_KINEMATIC):
-            f_ext_n[i] = f_e
-        # what integrate_free_nodes will read: a = (f_c − f_int − f_damp − α m v)/m must come out as acc, and on
-        # the first increment its v_{−½} = v − ½Δt a must be this one (a is the prescribed-motion acceleration now)
-        if first:
-            v_half[i] = v_old + wp.float32(0.5) * dt_next * acc
-        if wp.static(alpha_damping):
-            f_damp[i] = f_d - alpha * m * v_half[i]
-        f_int[i] = f_c - m * acc - f_d
-
-    return prepare_special_nodes
 
 
 @wp.func
@@ -473,3 +227,277 @@ def correct_central_difference(
     correct_node(nodes[wp.tid()], energy_on, mass, inv_mass, clock_in, f_ext_n_in, f_damp_n_in, force_n_out,
                  force_t_out, u_out, v_half_out, a_out, w_ext_out, w_damp_out, w_contact_out, w_friction_out,
                  energy_out)
+
+
+@functools.cache
+def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool, contact: int = 0,
+                                        damping: bool = True):
+    """The nodal update that does everything per node (loads, prescribed motion, gravity, energy terms), specialised
+    at build time (DESIGN §2.4).
+
+    Args:
+        energy: Also add this step's kinetic, strain and work terms (values at t_n) into the energy array.
+        alpha_damping: Include the mass-proportional Rayleigh force α m v_{n−½}.
+        gravity: Include the body force m g.
+        damping: Some damping force exists (α, β, bulk viscosity or viscous hourglass); without it f_damp and the
+            damping work are neither read nor written.
+        contact: ``CONTACT_NONE``, ``CONTACT_KINEMATIC`` (this update is the predictor, DESIGN §1.8 step 1) or
+            ``CONTACT_PENALTY``.
+    """
+
+    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
+    def integrate_central_difference(
+        # Model:
+        mass: wp.array(dtype=wp.float32),
+        bc_mask: wp.array(dtype=wp.int32),
+        bc_velocity: wp.array(dtype=wp.vec3),
+        bc_amplitude: wp.array(dtype=wp.int32),
+        gravity_accel: wp.vec3,
+        alpha: wp.float32,
+        # Control:
+        control: ControlArrays,
+        # In:
+        clock_in: wp.array(dtype=wp.float64),
+        # Out:
+        f_int_out: wp.array(dtype=wp.vec3),
+        f_damp_out: wp.array(dtype=wp.vec3),
+        f_contact_out: wp.array(dtype=wp.vec3),
+        u_out: wp.array(dtype=wp.vec3),
+        v_half_out: wp.array(dtype=wp.vec3),
+        a_out: wp.array(dtype=wp.vec3),
+        w_ext_out: wp.array(dtype=wp.float64),
+        w_damp_out: wp.array(dtype=wp.float64),
+        w_contact_out: wp.array(dtype=wp.float64),
+        f_ext_n_out: wp.array(dtype=wp.vec3),
+        f_damp_n_out: wp.array(dtype=wp.vec3),
+        energy_out: wp.array(dtype=wp.float64),
+    ):
+        i = wp.tid()
+        t = clock_in[CLOCK_TIME]
+        dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
+        m = mass[i]
+
+        f_e = wp.vec3(0.0)
+        if control.load_offsets[i + 1] > control.load_offsets[i]:  # few nodes are loaded
+            f_e = nodal_external_force(i, t, control)
+        if wp.static(gravity):
+            f_e += m * gravity_accel
+        v_state = v_half_out[i]
+        f_d = wp.vec3(0.0)
+        if wp.static(damping):
+            f_d = f_damp_out[i]
+        if wp.static(alpha_damping):
+            f_d += alpha * m * v_state
+        f_i = f_int_out[i]
+        f_c = wp.vec3(0.0)
+        if wp.static(contact == CONTACT_PENALTY):
+            f_c = f_contact_out[i]
+            f_contact_out[i] = wp.vec3(0.0)
+
+        acc, v_old, v_new, f_e = velocity_update(i, t, dt_next, h, lag, bc_mask, bc_velocity, bc_amplitude, control,
+                                                 m, v_state, f_e, f_i, f_d, f_c)
+        # E4: u_{n+1} = u_n + Δt_{n+1} v_{n+½}
+        u_old = u_out[i]
+        u_new = u_old + dt_next * v_new
+        du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
+        if wp.static(energy):
+            # energies at t_n: E_kin = ½ m v_{n−½}·v_{n+½} (the form E2–E4 conserve), work up to t_n, i.e. the
+            # increments of the steps before plus the first half, f_n·½Δt_n v_{n−½}, of this one
+            v_n = v_new - wp.float32(0.5) * dt_next * acc
+            wp.atomic_add(energy_out, E_KINETIC, wp.float64(wp.float32(0.5) * m * wp.dot(v_old, v_new)))
+            wp.atomic_add(energy_out, E_KINETIC_NODAL, wp.float64(wp.float32(0.5) * m * wp.dot(v_n, v_n)))
+            wp.atomic_add(energy_out, E_STRAIN, wp.float64(wp.float32(0.5) * wp.dot(u_old, f_i)))
+            wp.atomic_add(energy_out, W_EXTERNAL, w_ext_out[i] + wp.float64(wp.dot(f_e, du_before)))
+            if wp.static(damping):
+                wp.atomic_add(energy_out, W_DAMPING, w_damp_out[i] + wp.float64(wp.dot(f_d, du_before)))
+            if wp.static(contact == CONTACT_PENALTY):
+                wp.atomic_add(energy_out, W_CONTACT, -(w_contact_out[i] + wp.float64(wp.dot(f_c, du_before))))
+        # most nodes carry no external force: their work stays zero without a float64 read-modify-write
+        if f_e[0] != 0.0 or f_e[1] != 0.0 or f_e[2] != 0.0:
+            w_ext_out[i] = w_ext_out[i] + wp.float64(wp.dot(f_e, du))
+        if wp.static(damping):
+            w_damp_out[i] = w_damp_out[i] + wp.float64(wp.dot(f_d, du))
+        if wp.static(contact == CONTACT_PENALTY):
+            w_contact_out[i] = w_contact_out[i] + wp.float64(wp.dot(f_c, du))
+        if wp.static(contact == CONTACT_KINEMATIC):
+            f_ext_n_out[i] = f_e
+            if wp.static(damping):
+                f_damp_n_out[i] = f_d
+
+        u_out[i] = u_new
+        v_half_out[i] = v_new
+        a_out[i] = acc
+        f_int_out[i] = wp.vec3(0.0)
+        if wp.static(damping):
+            f_damp_out[i] = wp.vec3(0.0)
+
+    return integrate_central_difference
+
+
+# --- the split update of a plain step (DESIGN §2.4) ---------------------------------------------------------------
+# A step without energy bookkeeping and without gravity runs the branch-free ``integrate_free_nodes`` over all nodes.
+# The few loaded or prescribed nodes (the "listed" ones) are updated apart: ``integrate_listed_nodes`` first, from
+# the state at t_n, into small arrays by list position (their u_{n+1}, v_{n+½}, a_n and the work the free update
+# also writes); then the free update (which gets them wrong, having no load or prescribed motion); then
+# ``store_listed_nodes`` puts the listed results in place. Every array holds what its name says, the free update
+# reads and writes per node exactly what it would without the listed nodes, and the listed nodes come out
+# bit-identical to ``integrate_central_difference``.
+
+
+@functools.cache
+def integrate_listed_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: bool = True):
+    """``integrate_central_difference`` (without energy and gravity) on the listed nodes, one thread each; their
+    external work and f_ext_n go to the state directly (the free update does not write them), the rest into the
+    ``*_listed_out`` arrays by list position. Arguments as in ``integrate_central_difference_kernel``."""
+
+    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
+    def integrate_listed_nodes(
+        # Model:
+        nodes: wp.array(dtype=wp.int32),
+        mass: wp.array(dtype=wp.float32),
+        bc_mask: wp.array(dtype=wp.int32),
+        bc_velocity: wp.array(dtype=wp.vec3),
+        bc_amplitude: wp.array(dtype=wp.int32),
+        alpha: wp.float32,
+        # Control:
+        control: ControlArrays,
+        # In:
+        clock_in: wp.array(dtype=wp.float64),
+        f_int_in: wp.array(dtype=wp.vec3),
+        f_damp_in: wp.array(dtype=wp.vec3),
+        f_contact_in: wp.array(dtype=wp.vec3),
+        u_in: wp.array(dtype=wp.vec3),
+        v_half_in: wp.array(dtype=wp.vec3),
+        w_damp_in: wp.array(dtype=wp.float64),
+        w_contact_in: wp.array(dtype=wp.float64),
+        # Out:
+        w_ext_out: wp.array(dtype=wp.float64),
+        f_ext_n_out: wp.array(dtype=wp.vec3),
+        u_listed_out: wp.array(dtype=wp.vec3),
+        v_half_listed_out: wp.array(dtype=wp.vec3),
+        a_listed_out: wp.array(dtype=wp.vec3),
+        w_damp_listed_out: wp.array(dtype=wp.float64),
+        w_contact_listed_out: wp.array(dtype=wp.float64),
+    ):
+        k = wp.tid()
+        i = nodes[k]
+        t = clock_in[CLOCK_TIME]
+        dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
+        m = mass[i]
+        f_e = nodal_external_force(i, t, control)
+        v_state = v_half_in[i]
+        f_d = wp.vec3(0.0)
+        if wp.static(damping):
+            f_d = f_damp_in[i]
+        if wp.static(alpha_damping):
+            f_d += alpha * m * v_state
+        f_c = wp.vec3(0.0)
+        if wp.static(contact == CONTACT_PENALTY):
+            f_c = f_contact_in[i]
+        acc, v_old, v_new, f_e = velocity_update(i, t, dt_next, h, lag, bc_mask, bc_velocity, bc_amplitude, control,
+                                                 m, v_state, f_e, f_int_in[i], f_d, f_c)
+        du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
+        w_ext_out[i] = w_ext_out[i] + wp.float64(wp.dot(f_e, du))
+        if wp.static(contact == CONTACT_KINEMATIC):
+            f_ext_n_out[i] = f_e
+        u_listed_out[k] = u_in[i] + dt_next * v_new
+        v_half_listed_out[k] = v_new
+        a_listed_out[k] = acc
+        if wp.static(damping):
+            w_damp_listed_out[k] = w_damp_in[i] + wp.float64(wp.dot(f_d, du))
+        if wp.static(contact == CONTACT_PENALTY):
+            w_contact_listed_out[k] = w_contact_in[i] + wp.float64(wp.dot(f_c, du))
+
+    return integrate_listed_nodes
+
+
+@functools.cache
+def integrate_free_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: bool = True):
+    """The update of a node with no load, no prescribed dof and no gravity, without energy bookkeeping: the hot
+    loop over all nodes, without the branches of the general kernel. Arguments as in
+    ``integrate_central_difference_kernel``."""
+
+    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
+    def integrate_free_nodes(
+        # Model:
+        mass: wp.array(dtype=wp.float32),
+        alpha: wp.float32,
+        # In:
+        clock_in: wp.array(dtype=wp.float64),
+        # Out:
+        f_int_out: wp.array(dtype=wp.vec3),
+        f_damp_out: wp.array(dtype=wp.vec3),
+        f_contact_out: wp.array(dtype=wp.vec3),
+        u_out: wp.array(dtype=wp.vec3),
+        v_half_out: wp.array(dtype=wp.vec3),
+        a_out: wp.array(dtype=wp.vec3),
+        w_damp_out: wp.array(dtype=wp.float64),
+        w_contact_out: wp.array(dtype=wp.float64),
+        f_damp_n_out: wp.array(dtype=wp.vec3),
+    ):
+        i = wp.tid()
+        dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
+        m = mass[i]
+        v_state = v_half_out[i]
+        f_d = wp.vec3(0.0)
+        if wp.static(damping):
+            f_d = f_damp_out[i]
+        if wp.static(alpha_damping):
+            f_d += alpha * m * v_state
+        f_c = wp.vec3(0.0)
+        if wp.static(contact == CONTACT_PENALTY):
+            f_c = f_contact_out[i]
+            f_contact_out[i] = wp.vec3(0.0)
+        acc = (f_c - f_int_out[i] - f_d) * (wp.float32(1.0) / m)
+        v_old, v_new = half_step_velocity(v_state, acc, h, lag)
+        u_out[i] = u_out[i] + dt_next * v_new
+        if wp.static(damping or contact == CONTACT_PENALTY):
+            du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
+            if wp.static(damping):
+                w_damp_out[i] = w_damp_out[i] + wp.float64(wp.dot(f_d, du))
+            if wp.static(contact == CONTACT_PENALTY):
+                w_contact_out[i] = w_contact_out[i] + wp.float64(wp.dot(f_c, du))
+        if wp.static(contact == CONTACT_KINEMATIC and damping):
+            f_damp_n_out[i] = f_d
+        v_half_out[i] = v_new
+        a_out[i] = acc
+        f_int_out[i] = wp.vec3(0.0)
+        if wp.static(damping):
+            f_damp_out[i] = wp.vec3(0.0)
+
+    return integrate_free_nodes
+
+
+@functools.cache
+def store_listed_nodes_kernel(contact: int = 0, damping: bool = True):
+    """After ``integrate_free_nodes``: the listed nodes' u_{n+1}, v_{n+½}, a_n and work from
+    ``integrate_listed_nodes`` into the state. Arguments as in ``integrate_central_difference_kernel``."""
+
+    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
+    def store_listed_nodes(
+        # Model:
+        nodes: wp.array(dtype=wp.int32),
+        # In:
+        u_listed_in: wp.array(dtype=wp.vec3),
+        v_half_listed_in: wp.array(dtype=wp.vec3),
+        a_listed_in: wp.array(dtype=wp.vec3),
+        w_damp_listed_in: wp.array(dtype=wp.float64),
+        w_contact_listed_in: wp.array(dtype=wp.float64),
+        # Out:
+        u_out: wp.array(dtype=wp.vec3),
+        v_half_out: wp.array(dtype=wp.vec3),
+        a_out: wp.array(dtype=wp.vec3),
+        w_damp_out: wp.array(dtype=wp.float64),
+        w_contact_out: wp.array(dtype=wp.float64),
+    ):
+        k = wp.tid()
+        i = nodes[k]
+        u_out[i] = u_listed_in[k]
+        v_half_out[i] = v_half_listed_in[k]
+        a_out[i] = a_listed_in[k]
+        if wp.static(damping):
+            w_damp_out[i] = w_damp_listed_in[k]
+        if wp.static(contact == CONTACT_PENALTY):
+            w_contact_out[i] = w_contact_listed_in[k]
+
+    return store_listed_nodes

@@ -7,7 +7,7 @@ import pytest
 import warp as wp
 
 import warpcrack as wc
-from warpcrack.kernels.amplitude import amplitude_value
+from warpcrack.kernels.amplitude import ControlArrays, amplitude_value
 from warpcrack.modal import critical_time_step, modal_analysis
 from conftest import beam_builder
 
@@ -145,11 +145,9 @@ AMPLITUDES = [wc.Step(1e-3), wc.HalfSine(2e-3, t0=1e-3), wc.Triangle(3e-3, t0=0.
 
 
 @wp.kernel
-def _eval_amplitudes(times: wp.array(dtype=wp.float64), amp_kind: wp.array(dtype=wp.int32),
-                     amp_params: wp.array2d(dtype=wp.float64), table_t: wp.array(dtype=wp.float64),
-                     table_v: wp.array(dtype=wp.float64), out: wp.array2d(dtype=wp.float64)):
+def _eval_amplitudes(times: wp.array(dtype=wp.float64), control: ControlArrays, out: wp.array2d(dtype=wp.float64)):
     i, k = wp.tid()
-    out[k, i] = amplitude_value(k, times[i], amp_kind, amp_params, table_t, table_v)
+    out[k, i] = amplitude_value(k, times[i], control)
 
 
 def test_device_amplitudes_match_host():
@@ -162,7 +160,7 @@ def test_device_amplitudes_match_host():
     times = np.linspace(-1e-3, 6e-3, 701)
     out = wp.full((len(AMPLITUDES), times.size), np.nan, dtype=wp.float64)
     wp.launch(_eval_amplitudes, dim=(times.size, len(AMPLITUDES)),
-              inputs=[wp.array(times, dtype=wp.float64), c.amp_kind, c.amp_params, c.table_t, c.table_v], outputs=[out])
+              inputs=[wp.array(times, dtype=wp.float64), c.arrays], outputs=[out])
     got = out.numpy()
     for k, amp in enumerate(c.amplitudes):
         np.testing.assert_allclose(got[k], amp.evaluate(times), atol=1e-12)
@@ -215,7 +213,7 @@ FIELDS = ("u", "v_half", "a", "w_ext", "w_damp", "w_contact", "w_friction")
 def run_update(damped, contact, energy: bool, steps: int) -> dict:
     sim = wc.Simulation(split_update_model(damped, contact))
     solver = sim.solver
-    assert len(solver._steps[False][1]) == 2 and len(solver._steps[True][1]) == 1  # split / general update
+    assert len(solver._steps[False][1]) == 3 and len(solver._steps[True][1]) == 1  # split / general update
     for _ in range(steps):
         solver.step(energy=energy)
         solver.advance_clock()

@@ -11,6 +11,9 @@ import dataclasses
 import numpy as np
 import warp as wp
 
+from .kernels.amplitude import (AMP_CONSTANT, AMP_HALF_SINE, AMP_SMOOTH_STEP, AMP_STEP, AMP_TABULAR, AMP_TRIANGLE,
+                                ControlArrays)
+
 __all__ = ["Amplitude", "Constant", "Step", "HalfSine", "Triangle", "SmoothStep", "Tabular", "LoadError", "Control",
            "build_control"]
 
@@ -32,9 +35,9 @@ def _finite(name, value):
 
 
 class Amplitude:
-    """Base class: ``kind`` (device code), ``params`` (up to 4 floats), ``evaluate(t)``."""
+    """Base class: ``kind`` (device code, ``kernels.amplitude.AMP_*``), ``params`` (up to 4 floats), ``evaluate(t)``."""
 
-    kind: int = 0
+    kind: int = AMP_CONSTANT
 
     def params(self) -> tuple[float, ...]:
         return ()
@@ -51,7 +54,7 @@ class Amplitude:
 class Constant(Amplitude):
     """a(t) = 1."""
 
-    kind = 0
+    kind = AMP_CONSTANT
 
     def evaluate(self, t):
         return np.ones_like(np.asarray(t, dtype=float))
@@ -62,7 +65,7 @@ class Step(Amplitude):
     """a(t) = 0 before ``t0`` [s], 1 from then on."""
 
     t0: float = 0.0
-    kind = 1
+    kind = AMP_STEP
 
     def __post_init__(self):
         _finite("Step.t0", self.t0)
@@ -80,7 +83,7 @@ class HalfSine(Amplitude):
 
     duration: float
     t0: float = 0.0
-    kind = 2
+    kind = AMP_HALF_SINE
 
     def __post_init__(self):
         _finite("HalfSine.duration", self.duration)
@@ -102,7 +105,7 @@ class Triangle(Amplitude):
 
     duration: float
     t0: float = 0.0
-    kind = 3
+    kind = AMP_TRIANGLE
 
     def __post_init__(self):
         _finite("Triangle.duration", self.duration)
@@ -124,7 +127,7 @@ class SmoothStep(Amplitude):
 
     t0: float
     t1: float
-    kind = 4
+    kind = AMP_SMOOTH_STEP
 
     def __post_init__(self):
         _finite("SmoothStep.t0", self.t0)
@@ -146,7 +149,7 @@ class Tabular(Amplitude):
 
     times: tuple
     values: tuple
-    kind = 5
+    kind = AMP_TABULAR
 
     def __post_init__(self):
         _finite("Tabular.times", self.times)
@@ -175,12 +178,17 @@ class Control:
     """Loads at time t (DESIGN §2.2): nodal loads with amplitude curves, evaluated in the update kernel.
 
     Attributes:
-        load_offsets: CSR row offsets by node into the load entries, shape [node_count + 1].
-        load_force: Force of each load entry at amplitude 1 [N], shape [entry_count], vec3.
-        load_amplitude: Amplitude index of each entry (−1: constant), shape [entry_count].
-        amp_kind, amp_params: Amplitude curve kinds and parameters, shapes [amp_count], [amp_count, 4].
-        table_t, table_v: Concatenated tabular amplitude points [s], [-].
+        load_offsets: CSR row offsets by node into the load entries, int32, shape [node_count + 1].
+        load_force: Force of each load entry at amplitude 1 [N], vec3 (float32), shape [entry_count].
+        load_amplitude: Amplitude index of each entry (−1: constant 1), int32, shape [entry_count].
+        amp_kind: Kind of each amplitude curve (``kernels.amplitude.AMP_*``), int32, shape [amp_count].
+        amp_params: Parameters of each curve (times in s; for tables: first point and count), float64,
+            shape [amp_count, 4].
+        table_t: Times of the concatenated tabular amplitude points [s], float64, shape [point_count].
+        table_v: Values of those points [-], float64, shape [point_count].
         amplitudes: The host-side amplitude objects, by index.
+        loads: The host-side loads (node ids, force at amplitude 1 [N], amplitude index), for ``external_force``.
+        arrays: The device arrays above as one ``kernels.amplitude.ControlArrays`` struct, the kernels' argument.
     """
 
     load_offsets: wp.array
@@ -192,6 +200,12 @@ class Control:
     table_v: wp.array
     amplitudes: list
     loads: list
+    arrays: ControlArrays = dataclasses.field(init=False, repr=False)
+
+    def __post_init__(self):
+        self.arrays = ControlArrays()
+        for name in ("load_offsets", "load_force", "load_amplitude", "amp_kind", "amp_params", "table_t", "table_v"):
+            setattr(self.arrays, name, getattr(self, name))
 
     def external_force(self, t: float, node_count: int) -> np.ndarray:
         """Host-side f_ext(t) [N], shape (node_count, 3) (for checks and post-processing)."""

@@ -1,14 +1,13 @@
 """Explicit central-difference solver (DESIGN §1.2, §2.3) and the run loop with outputs and guards.
 
-``ExplicitSolver.step`` reads like the algorithm: internal force → damping → external force → update. Kernel
-variants are chosen when the solver is built (DESIGN §2.4) and their launches are recorded once, so a step costs a
-handful of pre-packed launches.
+``ExplicitSolver.step`` reads like DESIGN §1.8: element forces → penalty forces → predictor → candidate update →
+normal correction → friction → corrector. Kernel variants are chosen when the solver is built (DESIGN §2.4) and
+their launches are recorded once (``warpcrack.integrate``), so a step costs a handful of pre-packed launches.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import logging
 import math
@@ -20,9 +19,8 @@ import numpy as np
 import warp as wp
 
 from .kernels.hex8r import eval_hex8r_internal_force_kernel
-from .kernels.integrate import (CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY, advance_clock,
-                                integrate_central_difference_kernel, integrate_free_nodes_kernel,
-                                prepare_special_nodes_kernel)
+from . import integrate
+from .kernels.integrate import CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY
 from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .model import Model, State
 from .output import (ContactRecorder, CrackPointRecorder, EnergyRecorder, FieldWriter, HistoryRecorder,
@@ -64,8 +62,9 @@ class ExplicitSolver:
 
             self.contact = ContactSystem(model, state)
             self._contact_mode = CONTACT_PENALTY if self.contact.method == "penalty" else CONTACT_KINEMATIC
+        self._listed = integrate.listed_nodes(model, self.control)
         self._steps = {False: self._record(energy=False), True: self._record(energy=True)}
-        self._advance = wp.launch(advance_clock, dim=1, inputs=[state.clock], device=model.device, record_cmd=True)
+        self._advance = integrate.advance_clock(model, state)
         self._graphs = {}  # steps → captured graph of that many plain steps
 
     def _element_launches(self, energy: bool) -> list:
@@ -94,63 +93,47 @@ class ExplicitSolver:
         return cmds
 
     def _record(self, energy: bool) -> tuple[list, list]:
-        """(element-force launches, nodal-update launches) of one increment.
+        """(element-force launches, predictor launches) of one increment.
 
-        The nodal update of a step without energy bookkeeping and without gravity is split (DESIGN §2.4): the few
-        loaded or prescribed nodes are prepared by one small launch, then one branch-free update runs over all
-        nodes. Energy steps (and models with gravity) use the general update, which does everything per node.
+        The predictor of a step without energy bookkeeping and without gravity is split (DESIGN §2.4): the few
+        loaded or prescribed nodes are updated apart by two small launches around one branch-free update over all
+        nodes (``kernels.integrate``). Energy steps (and models with gravity) use the general update, which does
+        everything per node.
         """
         m, s, c = self.model, self.state, self.control
         elements = self._element_launches(energy)
-        alpha_on, gravity_on = m.alpha > 0.0, bool(np.any(m.gravity != 0.0))
-        launch = functools.partial(wp.launch, device=m.device, record_cmd=True)
-        if not energy and not gravity_on:
-            special = np.flatnonzero((m.bc_mask.numpy() != 0) | (np.diff(c.load_offsets.numpy()) > 0))
-            update = []
-            if special.size:
-                self._special_nodes = wp.array(special.astype(np.int32), dtype=wp.int32, device=m.device)
-                update.append(launch(
-                    prepare_special_nodes_kernel(alpha_on, self._contact_mode, m.has_damping), dim=special.size,
-                    inputs=[self._special_nodes, m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, float(m.alpha),
-                            c.load_offsets, c.load_force, c.load_amplitude, c.amp_kind, c.amp_params, c.table_t,
-                            c.table_v, s.clock, s.v_half, s.f_contact, s.f_int, s.f_damp, s.w_ext, s.f_ext_n]))
-            update.append(launch(
-                integrate_free_nodes_kernel(alpha_on, self._contact_mode, m.has_damping), dim=m.node_count,
-                inputs=[m.mass, float(m.alpha), s.clock, s.f_int, s.f_damp, s.u, s.v_half, s.w_damp, s.f_contact,
-                        s.w_contact, s.a, s.f_damp_n]))
-            return elements, update
-        return elements, self._general_update(energy)
+        if energy or np.any(m.gravity != 0.0):
+            return elements, self._general_update(energy)
+        mode = self._contact_mode
+        free = integrate.integrate_free_nodes(m, s, contact=mode)
+        if self._listed is None:
+            return elements, [free]
+        return elements, [integrate.integrate_listed_nodes(m, s, c, self._listed, contact=mode), free,
+                          integrate.store_listed_nodes(m, s, self._listed, contact=mode)]
 
     def _general_update(self, energy: bool) -> list:
-        """The nodal update that does everything per node (loads, prescribed motion, gravity, energy terms)."""
-        m, s, c = self.model, self.state, self.control
-        kernel = integrate_central_difference_kernel(
-            energy=energy, alpha_damping=m.alpha > 0.0, gravity=bool(np.any(m.gravity != 0.0)),
-            contact=self._contact_mode, damping=m.has_damping)
-        return [wp.launch(
-            kernel, dim=m.node_count,
-            inputs=[m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, wp.vec3(*m.gravity.tolist()), float(m.alpha),
-                    c.load_offsets, c.load_force, c.load_amplitude, c.amp_kind, c.amp_params, c.table_t, c.table_v,
-                    s.clock, s.f_int, s.f_damp, s.u, s.v_half, s.w_ext, s.w_damp, s.f_contact, s.w_contact],
-            outputs=[s.a, s.f_ext_n, s.f_damp_n, s.energy], device=m.device, record_cmd=True)]
+        """The predictor that does everything per node (loads, prescribed motion, gravity, energy terms)."""
+        return [integrate.integrate_central_difference(self.model, self.state, self.control, energy=energy,
+                                                       contact=self._contact_mode)]
 
     def step(self, energy: bool = False) -> None:
         """Advance the state by one increment Δt_{n+1} (the clock's); ``energy`` also fills state.energy at t_n."""
-        elements, update = self._steps[energy]
+        elements, predictor = self._steps[energy]
         if energy:
             self.state.energy.zero_()
-        # internal force f_int(u_n) and damping force (β K v_{n−½}, bulk viscosity, viscous hourglass)
+        # element forces: f_int(u_n) and the damping force (β K v_{n−½}, bulk viscosity, viscous hourglass)
         for cmd in elements:
             cmd.launch()
         if self._contact_mode == CONTACT_PENALTY:
-            # penalty contact force k_p δ(u_n), applied like an external force (DESIGN §1.10)
+            # penalty forces: k_p δ(u_n) into f_contact, applied like an external force (DESIGN §1.10)
             self.contact.penalty_force(energy)
-        # external force f_ext(t_n), E2 → a_n, E3 → v_{n+½}, E4 → u_{n+1}, prescribed dofs; with kinematic
-        # contact this is the predictor a*, v*, u* (DESIGN §1.8 step 1)
-        for cmd in update:
+        # predictor: f_ext(t_n), E2 → a*_n, E3 → v*_{n+½}, E4 → u*_{n+1}, prescribed dofs (DESIGN §1.8 step 1);
+        # without kinematic contact this is the whole update
+        for cmd in predictor:
             cmd.launch()
         if self._contact_mode == CONTACT_KINEMATIC:
-            # search, iterated normal correction, friction, corrector (DESIGN §1.8 steps 2–5)
+            # candidate update (projection, rebuild when stale, mirror pairing), normal correction iterated to
+            # tolerance, friction, corrector a = a* + M⁻¹ f_c, v, u (DESIGN §1.8 steps 2–5)
             self.contact.correct(energy)
 
     def advance_clock(self) -> None:
@@ -352,8 +335,8 @@ class Simulation:
         return os.path.join(self.output_dir, name) if self.output_dir else None
 
     def _set_clock(self, dt_prev: float, dt_next: float) -> None:
-        self._clock_host[:] = (self.time, dt_prev, dt_next, self.step_count)
-        self.state.clock.assign(self._clock_host)
+        integrate.write_clock(self.state.clock, self._clock_host, time=self.time, dt_prev=dt_prev, dt_next=dt_next,
+                              step=self.step_count)
 
     def set_dt(self, dt: float) -> None:
         """Change Δt from the next increment on (E3 handles the change)."""
