@@ -223,7 +223,7 @@ def run_update(damped, contact, energy: bool, steps: int) -> dict:
 @pytest.mark.parametrize("damped,contact", [(True, None), (False, "kinematic"), (True, "kinematic"),
                                             (False, "penalty")])
 def test_split_nodal_update_equals_general_update(damped, contact):
-    """Steps without energy bookkeeping prepare the loaded/prescribed nodes and then run one branch-free update
+    """Steps without energy bookkeeping update the loaded/prescribed nodes apart, around one branch-free update
     over all nodes (DESIGN §2.4); the general per-node update (energy steps) must give the same state and work.
 
     After two increments (the first one included) every field agrees to float32 round-off. Over 300 the round-off
