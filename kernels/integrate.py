@@ -139,96 +139,6 @@ def work_increments(dt_prev: wp.float32, dt_next: wp.float32, v_old: wp.vec3, v_
     return du_before, du_before + wp.float32(0.5) * dt_next * v_new
 
 
-@wp.func
-def correct_node(
-    i: int,
-    energy_on: int,
-    # Model:
-    mass: wp.array(dtype=wp.float32),
-    inv_mass: wp.array(dtype=wp.vec3),
-    # In:
-    clock_in: wp.array(dtype=wp.float64),
-    f_ext_n_in: wp.array(dtype=wp.vec3),
-    f_damp_n_in: wp.array(dtype=wp.vec3),
-    # Out:
-    force_n_out: wp.array(dtype=wp.vec3),
-    force_t_out: wp.array(dtype=wp.vec3),
-    u_out: wp.array(dtype=wp.vec3),
-    v_half_out: wp.array(dtype=wp.vec3),
-    a_out: wp.array(dtype=wp.vec3),
-    w_ext_out: wp.array(dtype=wp.float64),
-    w_damp_out: wp.array(dtype=wp.float64),
-    w_contact_out: wp.array(dtype=wp.float64),
-    w_friction_out: wp.array(dtype=wp.float64),
-    energy_out: wp.array(dtype=wp.float64),
-):
-    """The corrector of node i, DESIGN §1.8 step 5 (E10): a_n = a*_n + M⁻¹ f_c with f_c = f_N + f_T the contact
-    force of this increment, then v_{n+½}, u_{n+1} from E3–E4.
-
-    ``u_out``, ``v_half_out``, ``a_out`` hold the predictor's u*_{n+1}, v*_{n+½}, a*_n on entry and the corrected
-    values on return. ``force_n_out``/``force_t_out`` hold the normal and friction force [N] on entry and are zeroed
-    for the next increment. The contact and friction work is done over ½(u_{n+1} − u_{n−1}) like every other force's,
-    and the external and damping work of the predictor (from ``f_ext_n_in``, ``f_damp_n_in``, the forces at t_n) is
-    brought up to date with the corrected displacement. ``inv_mass`` is 1/m per dof, 0 on prescribed dofs. With
-    ``energy_on`` the kinetic-energy change and the contact and friction work up to t_n go into ``energy_out``.
-    """
-    fn = force_n_out[i]
-    ft = force_t_out[i]
-    if energy_on == 0 and wp.length_sq(fn) == 0.0 and wp.length_sq(ft) == 0.0:
-        return  # nothing to correct, and the work terms would add zeros
-    force_n_out[i] = wp.vec3(0.0)
-    force_t_out[i] = wp.vec3(0.0)
-    dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
-    da = wp.cw_mul(inv_mass[i], fn + ft)
-    v_pred = v_half_out[i]
-    v_old = v_pred - h * a_out[i]
-    dv = h * da
-    v_new = v_pred + dv
-    a_out[i] = a_out[i] + da
-    v_half_out[i] = v_new
-    u_out[i] = u_out[i] + dt_next * dv
-    du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
-    half_ddu = wp.float32(0.5) * dt_next * dv
-    if energy_on != 0:
-        m = mass[i]
-        wp.atomic_add(energy_out, E_KINETIC, wp.float64(wp.float32(0.5) * m * wp.dot(v_old, dv)))
-        wp.atomic_add(energy_out, W_CONTACT, -(w_contact_out[i] + wp.float64(wp.dot(fn, du_before))))
-        wp.atomic_add(energy_out, W_FRICTION, -(w_friction_out[i] + wp.float64(wp.dot(ft, du_before))))
-    w_ext_out[i] = w_ext_out[i] + wp.float64(wp.dot(f_ext_n_in[i], half_ddu))
-    w_damp_out[i] = w_damp_out[i] + wp.float64(wp.dot(f_damp_n_in[i], half_ddu))
-    w_contact_out[i] = w_contact_out[i] + wp.float64(wp.dot(fn, du))
-    w_friction_out[i] = w_friction_out[i] + wp.float64(wp.dot(ft, du))
-
-
-@wp.kernel
-def correct_central_difference(
-    # Model:
-    nodes: wp.array(dtype=wp.int32),
-    mass: wp.array(dtype=wp.float32),
-    inv_mass: wp.array(dtype=wp.vec3),
-    energy_on: int,
-    # In:
-    clock_in: wp.array(dtype=wp.float64),
-    f_ext_n_in: wp.array(dtype=wp.vec3),
-    f_damp_n_in: wp.array(dtype=wp.vec3),
-    # Out:
-    force_n_out: wp.array(dtype=wp.vec3),
-    force_t_out: wp.array(dtype=wp.vec3),
-    u_out: wp.array(dtype=wp.vec3),
-    v_half_out: wp.array(dtype=wp.vec3),
-    a_out: wp.array(dtype=wp.vec3),
-    w_ext_out: wp.array(dtype=wp.float64),
-    w_damp_out: wp.array(dtype=wp.float64),
-    w_contact_out: wp.array(dtype=wp.float64),
-    w_friction_out: wp.array(dtype=wp.float64),
-    energy_out: wp.array(dtype=wp.float64),
-):
-    """The corrector (``correct_node``) over the nodes any contact constraint touches, one thread each."""
-    correct_node(nodes[wp.tid()], energy_on, mass, inv_mass, clock_in, f_ext_n_in, f_damp_n_in, force_n_out,
-                 force_t_out, u_out, v_half_out, a_out, w_ext_out, w_damp_out, w_contact_out, w_friction_out,
-                 energy_out)
-
-
 @functools.cache
 def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool, contact: int = 0,
                                         damping: bool = True):
@@ -501,3 +411,94 @@ def store_listed_nodes_kernel(contact: int = 0, damping: bool = True):
             w_contact_out[i] = w_contact_listed_in[k]
 
     return store_listed_nodes
+
+
+# --- the corrector (DESIGN §1.8 step 5) ---------------------------------------------------------------------------
+@wp.func
+def correct_node(
+    i: int,
+    energy_on: int,
+    # Model:
+    mass: wp.array(dtype=wp.float32),
+    inv_mass: wp.array(dtype=wp.vec3),
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    f_ext_n_in: wp.array(dtype=wp.vec3),
+    f_damp_n_in: wp.array(dtype=wp.vec3),
+    # Out:
+    force_n_out: wp.array(dtype=wp.vec3),
+    force_t_out: wp.array(dtype=wp.vec3),
+    u_out: wp.array(dtype=wp.vec3),
+    v_half_out: wp.array(dtype=wp.vec3),
+    a_out: wp.array(dtype=wp.vec3),
+    w_ext_out: wp.array(dtype=wp.float64),
+    w_damp_out: wp.array(dtype=wp.float64),
+    w_contact_out: wp.array(dtype=wp.float64),
+    w_friction_out: wp.array(dtype=wp.float64),
+    energy_out: wp.array(dtype=wp.float64),
+):
+    """The corrector of node i, DESIGN §1.8 step 5 (E10): a_n = a*_n + M⁻¹ f_c with f_c = f_N + f_T the contact
+    force of this increment, then v_{n+½}, u_{n+1} from E3–E4.
+
+    ``u_out``, ``v_half_out``, ``a_out`` hold the predictor's u*_{n+1}, v*_{n+½}, a*_n on entry and the corrected
+    values on return. ``force_n_out``/``force_t_out`` hold the normal and friction force [N] on entry and are zeroed
+    for the next increment. The contact and friction work is done over ½(u_{n+1} − u_{n−1}) like every other force's,
+    and the external and damping work of the predictor (from ``f_ext_n_in``, ``f_damp_n_in``, the forces at t_n) is
+    brought up to date with the corrected displacement. ``inv_mass`` is 1/m per dof, 0 on prescribed dofs. With
+    ``energy_on`` the kinetic-energy change and the contact and friction work up to t_n go into ``energy_out``.
+    """
+    fn = force_n_out[i]
+    ft = force_t_out[i]
+    if energy_on == 0 and wp.length_sq(fn) == 0.0 and wp.length_sq(ft) == 0.0:
+        return  # nothing to correct, and the work terms would add zeros
+    force_n_out[i] = wp.vec3(0.0)
+    force_t_out[i] = wp.vec3(0.0)
+    dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
+    da = wp.cw_mul(inv_mass[i], fn + ft)
+    v_pred = v_half_out[i]
+    v_old = v_pred - h * a_out[i]
+    dv = h * da
+    v_new = v_pred + dv
+    a_out[i] = a_out[i] + da
+    v_half_out[i] = v_new
+    u_out[i] = u_out[i] + dt_next * dv
+    du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
+    half_ddu = wp.float32(0.5) * dt_next * dv
+    if energy_on != 0:
+        m = mass[i]
+        wp.atomic_add(energy_out, E_KINETIC, wp.float64(wp.float32(0.5) * m * wp.dot(v_old, dv)))
+        wp.atomic_add(energy_out, W_CONTACT, -(w_contact_out[i] + wp.float64(wp.dot(fn, du_before))))
+        wp.atomic_add(energy_out, W_FRICTION, -(w_friction_out[i] + wp.float64(wp.dot(ft, du_before))))
+    w_ext_out[i] = w_ext_out[i] + wp.float64(wp.dot(f_ext_n_in[i], half_ddu))
+    w_damp_out[i] = w_damp_out[i] + wp.float64(wp.dot(f_damp_n_in[i], half_ddu))
+    w_contact_out[i] = w_contact_out[i] + wp.float64(wp.dot(fn, du))
+    w_friction_out[i] = w_friction_out[i] + wp.float64(wp.dot(ft, du))
+
+
+@wp.kernel
+def correct_central_difference(
+    # Model:
+    nodes: wp.array(dtype=wp.int32),
+    mass: wp.array(dtype=wp.float32),
+    inv_mass: wp.array(dtype=wp.vec3),
+    energy_on: int,
+    # In:
+    clock_in: wp.array(dtype=wp.float64),
+    f_ext_n_in: wp.array(dtype=wp.vec3),
+    f_damp_n_in: wp.array(dtype=wp.vec3),
+    # Out:
+    force_n_out: wp.array(dtype=wp.vec3),
+    force_t_out: wp.array(dtype=wp.vec3),
+    u_out: wp.array(dtype=wp.vec3),
+    v_half_out: wp.array(dtype=wp.vec3),
+    a_out: wp.array(dtype=wp.vec3),
+    w_ext_out: wp.array(dtype=wp.float64),
+    w_damp_out: wp.array(dtype=wp.float64),
+    w_contact_out: wp.array(dtype=wp.float64),
+    w_friction_out: wp.array(dtype=wp.float64),
+    energy_out: wp.array(dtype=wp.float64),
+):
+    """The corrector (``correct_node``) over the nodes any contact constraint touches, one thread each."""
+    correct_node(nodes[wp.tid()], energy_on, mass, inv_mass, clock_in, f_ext_n_in, f_damp_n_in, force_n_out,
+                 force_t_out, u_out, v_half_out, a_out, w_ext_out, w_damp_out, w_contact_out, w_friction_out,
+                 energy_out)
