@@ -59,7 +59,7 @@ def time_steps(sim, steps, bare: bool, repeats=3):
 
 
 def element_kernel_time(sim, reps=2000):
-    cmds = sim.solver._steps[False][0]
+    cmds = sim.solver._element_forces[False]
     t0 = time.perf_counter()
     for _ in range(reps):
         for c in cmds:

@@ -108,7 +108,7 @@ def main(argv=None):
     row("hex8R axis-aligned boxes (vs any parallelepiped)", t_plain,
         per_step(quiet(general_hex8r(beam(), keep_parallelepiped=True)), n))
     split_off = quiet(base)
-    split_off.solver._steps[False] = (split_off.solver._steps[False][0], split_off.solver._general_update(False))
+    split_off.solver._predictor[False] = split_off.solver._general_predictor(False)
     row("split nodal update (vs the general per-node update)", t_plain, per_step(split_off, n))
     row("isotropic path (λ, μ) vs full 6×6 D", t_plain,
         per_step(quiet(beam(material=ortho, orientation=orientation_matrix((1, 1, 0), (0, 0, 1)))), n))
@@ -137,8 +137,9 @@ def main(argv=None):
     for _ in range(reps):
         wp.launch(advance_clock, dim=1, inputs=[clock], device="cpu")
     t_plain_launch = (time.perf_counter() - t0) / reps
-    row("recorded launch vs plain wp.launch (one kernel)", t_rec, t_plain_launch,
-        f"a step is {sum(map(len, quiet(base).solver._steps[False])) + 1} launches")
+    solver = quiet(base).solver
+    launches = len(solver._element_forces[False]) + len(solver._predictor[False]) + 1
+    row("recorded launch vs plain wp.launch (one kernel)", t_rec, t_plain_launch, f"a step is {launches} launches")
     # captured graphs of the steps between outputs, on a small scene where launches matter
     small = beam(n=(60, 4, 2))
     every = 50 * 0.9 * small.stable_dt

@@ -125,9 +125,8 @@ def test_split_update_arrays_hold_what_they_say(device, damped):
     for split in (True, False):
         sim = wc.Simulation(model())
         solver = sim.solver
-        elements, predictor = solver._steps[False]
-        if not split:
-            predictor = solver._general_update(False)
+        elements = solver._element_forces[False]
+        predictor = solver._predictor[False] if split else solver._general_predictor(False)
         for _ in range(5):
             for c in elements:
                 c.launch()

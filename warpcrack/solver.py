@@ -62,8 +62,10 @@ class ExplicitSolver:
 
             self.contact = ContactSystem(model, state)
             self._contact_mode = CONTACT_PENALTY if self.contact.method == "penalty" else CONTACT_KINEMATIC
-        self._listed = integrate.listed_nodes(model, self.control)
-        self._steps = {False: self._record(energy=False), True: self._record(energy=True)}
+        self._listed = integrate.listed_nodes(model, self.control)  # loaded or prescribed nodes (split predictor)
+        # the launches of an increment, recorded once (their arguments never change), without and with energies
+        self._element_forces = {e: self._element_launches(e) for e in (False, True)}
+        self._predictor = {e: self._record_predictor(e) for e in (False, True)}
         self._advance = integrate.advance_clock(model, state)
         self._graphs = {}  # steps → captured graph of that many plain steps
 
@@ -92,44 +94,42 @@ class ExplicitSolver:
                                   record_cmd=True))
         return cmds
 
-    def _record(self, energy: bool) -> tuple[list, list]:
-        """(element-force launches, predictor launches) of one increment.
+    def _record_predictor(self, energy: bool) -> list:
+        """The predictor launches of one increment (DESIGN §1.8 step 1; the whole update without kinematic contact).
 
-        The predictor of a step without energy bookkeeping and without gravity is split (DESIGN §2.4): the few
-        loaded or prescribed nodes are updated apart by two small launches around one branch-free update over all
-        nodes (``kernels.integrate``). Energy steps (and models with gravity) use the general update, which does
+        A step without energy bookkeeping and without gravity is split (DESIGN §2.4): the few loaded or prescribed
+        nodes are updated apart by two small launches around one branch-free update over all nodes
+        (``kernels.integrate``). Energy steps (and models with gravity) use the general update, which does
         everything per node.
         """
         m, s, c = self.model, self.state, self.control
-        elements = self._element_launches(energy)
         if energy or np.any(m.gravity != 0.0):
-            return elements, self._general_update(energy)
+            return self._general_predictor(energy)
         mode = self._contact_mode
         free = integrate.integrate_free_nodes(m, s, contact=mode)
         if self._listed is None:
-            return elements, [free]
-        return elements, [integrate.integrate_listed_nodes(m, s, c, self._listed, contact=mode), free,
-                          integrate.store_listed_nodes(m, s, self._listed, contact=mode)]
+            return [free]
+        return [integrate.integrate_listed_nodes(m, s, c, self._listed, contact=mode), free,
+                integrate.store_listed_nodes(m, s, self._listed, contact=mode)]
 
-    def _general_update(self, energy: bool) -> list:
+    def _general_predictor(self, energy: bool) -> list:
         """The predictor that does everything per node (loads, prescribed motion, gravity, energy terms)."""
         return [integrate.integrate_central_difference(self.model, self.state, self.control, energy=energy,
                                                        contact=self._contact_mode)]
 
     def step(self, energy: bool = False) -> None:
         """Advance the state by one increment Δt_{n+1} (the clock's); ``energy`` also fills state.energy at t_n."""
-        elements, predictor = self._steps[energy]
         if energy:
             self.state.energy.zero_()
         # element forces: f_int(u_n) and the damping force (β K v_{n−½}, bulk viscosity, viscous hourglass)
-        for cmd in elements:
+        for cmd in self._element_forces[energy]:
             cmd.launch()
         if self._contact_mode == CONTACT_PENALTY:
             # penalty forces: k_p δ(u_n) into f_contact, applied like an external force (DESIGN §1.10)
             self.contact.penalty_force(energy)
         # predictor: f_ext(t_n), E2 → a*_n, E3 → v*_{n+½}, E4 → u*_{n+1}, prescribed dofs (DESIGN §1.8 step 1);
         # without kinematic contact this is the whole update
-        for cmd in predictor:
+        for cmd in self._predictor[energy]:
             cmd.launch()
         if self._contact_mode == CONTACT_KINEMATIC:
             # candidate update (projection, rebuild when stale, mirror pairing), normal correction iterated to
