@@ -36,7 +36,7 @@ CONTACT_PENALTY = 2  # add the penalty contact force f_c (computed from u_n) lik
 
 
 @wp.func
-def step_sizes(clock: wp.array(dtype=wp.float64)):
+def step_sizes(clock_in: wp.array(dtype=wp.float64)):
     """The step sizes of increment n from the clock (DESIGN §1.2 E3, §1.8 step 3, E8).
 
     Returns (Δt_n, Δt_{n+1}, h, τ, lag) as float32: h = ½(Δt_n + Δt_{n+1}) is the step of the velocity update E3,
@@ -47,8 +47,8 @@ def step_sizes(clock: wp.array(dtype=wp.float64)):
     holds v_0, not v_{−½}. Then Δt_n is taken as Δt_{n+1} and lag = ½Δt_{n+1}, so v_{−½} = v_0 − ½Δt a_0 makes it a
     regular step (and keeps the discrete energy identity), giving v_{½} = v_0 + ½Δt a_0. After it lag = 0.
     """
-    dt_prev = wp.float32(clock[CLOCK_DT_PREV])
-    dt_next = wp.float32(clock[CLOCK_DT_NEXT])
+    dt_prev = wp.float32(clock_in[CLOCK_DT_PREV])
+    dt_next = wp.float32(clock_in[CLOCK_DT_NEXT])
     lag = wp.float32(0.0)
     if dt_prev == wp.float32(0.0):
         dt_prev = dt_next
@@ -310,7 +310,7 @@ def integrate_listed_nodes_kernel(alpha_damping: bool, contact: int = 0, damping
         w_ext_out[i] = w_ext_out[i] + wp.float64(wp.dot(f_e, du))
         if wp.static(contact == CONTACT_KINEMATIC):
             f_ext_n_out[i] = f_e
-        u_listed_out[k] = u_in[i] + dt_next * v_new
+        u_listed_out[k] = u_in[i] + dt_next * v_new  # E4
         v_half_listed_out[k] = v_new
         a_listed_out[k] = acc
         if wp.static(damping):
@@ -360,7 +360,7 @@ def integrate_free_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: 
             f_contact_out[i] = wp.vec3(0.0)
         acc = (f_c - f_int_out[i] - f_d) * (wp.float32(1.0) / m)
         v_old, v_new = half_step_velocity(v_state, acc, h, lag)
-        u_out[i] = u_out[i] + dt_next * v_new
+        u_out[i] = u_out[i] + dt_next * v_new  # E4
         if wp.static(damping or contact == CONTACT_PENALTY):
             du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
             if wp.static(damping):
