@@ -121,32 +121,37 @@ class ExplicitSolver:
                                                        contact=self._contact_mode)]
 
     def step(self, energy: bool = False) -> None:
-        """Advance the state by one increment Δt_{n+1} (the clock's); ``energy`` also fills state.energy at t_n."""
+        """Advance the state by one increment Δt_{n+1} (the clock's), DESIGN §1.8; ``energy`` also fills
+        state.energy at t_n. The clock is advanced apart (``advance_clock``), after the outputs of step n."""
+        contact = self.contact
         if energy:
             self.state.energy.zero_()
-        # element forces: f_int(u_n) and the damping force (β K v_{n−½}, bulk viscosity, viscous hourglass)
+        # element forces: f_int(u_n) and the damping force (β K v_{n−½}, bulk viscosity, viscous hourglass), E2
         for cmd in self._element_forces[energy]:
             cmd.launch()
         if self._contact_mode == CONTACT_PENALTY:
-            # penalty forces: k_p δ(u_n) into f_contact, applied like an external force (DESIGN §1.10)
-            self.contact.eval_penalty_forces(energy)
-        # predictor: f_ext(t_n), E2 → a*_n, E3 → v*_{n+½}, E4 → u*_{n+1}, prescribed dofs (DESIGN §1.8 step 1);
-        # without kinematic contact this is the whole update
+            # penalty forces: k_p δ(u_n) into f_contact, applied like an external force (§1.10)
+            contact.eval_penalty_forces(energy)
+        # predictor: f_ext(t_n) and reactions, a*_n (E2), v*_{n+½} (E3), u*_{n+1} (E4) (§1.8 step 1); without
+        # kinematic contact this is the whole update
         for cmd in self._predictor[energy]:
             cmd.launch()
-        if self._contact_mode == CONTACT_KINEMATIC:
-            if self.contact.fused:
-                # candidate update, normal correction, friction and corrector in one launch (DESIGN §1.8 steps 2–5)
-                self.contact.increment(energy)
-            else:
-                # candidate update: projection in the predicted configuration, rebuild when stale, mirror pairing
-                self.contact.update_candidates()
-                # normal correction: projected-Jacobi passes to tolerance
-                self.contact.correct_normal()
-                # friction: the sticking force capped at μ λ
-                self.contact.correct_friction()
-                # corrector: a = a* + M⁻¹ f_c, v, u on the contact nodes (DESIGN §1.8 step 5)
-                self._corrector[energy].launch()
+        if self._contact_mode != CONTACT_KINEMATIC:
+            return
+        if contact.fused:
+            # steps 2–5 in one launch: the four phases below, the same functions in the same order (§2.3)
+            contact.increment(energy)
+            return
+        # candidate update: projection in the predicted configuration, rebuild when stale, mirror pairing (step 2)
+        contact.update_candidates()
+        # normal correction: projected-Jacobi passes to tolerance, non-convergence reported (step 3, E8)
+        contact.correct_normal()
+        # friction: the sticking force, capped at μ λ (step 4, E9)
+        contact.correct_friction()
+        # corrector: a = a* + M⁻¹ f_c, then v_{n+½}, u_{n+1} and the work terms on the contact nodes (step 5, E10);
+        # nothing to correct without an active constraint unless the contact work enters the energies
+        if contact.active or energy:
+            self._corrector[energy].launch()
 
     def advance_clock(self) -> None:
         """t_{n+1} = t_n + Δt_{n+1} on the device (after outputs of step n were sampled)."""
