@@ -15,6 +15,7 @@ import warp as wp
 
 from .kernels.energy import (E_HOURGLASS, E_KINETIC, E_KINETIC_NODAL, E_STRAIN, W_CONTACT,
                              W_DAMPING, W_EXTERNAL, W_FRICTION)
+from .kernels.integrate import CLOCK_DT_NEXT
 from .kernels.output import gather_nodal_history
 
 __all__ = ["HistoryRecorder", "EnergyRecorder", "EnergyRecord", "energy_record", "ContactRecorder", "FieldWriter",
@@ -332,8 +333,7 @@ class FieldWriter:
         """Write the frame at t_n (reconstructed after the update of step n, like the histories)."""
         import meshio
 
-        clock = state.clock.numpy()
-        dt_next = clock[2]
+        dt_next = state.clock.numpy()[CLOCK_DT_NEXT]
         v_half = state.v_half.numpy().astype(np.float64)
         a = state.a.numpy().astype(np.float64)
         u = state.u.numpy().astype(np.float64) - dt_next * v_half
