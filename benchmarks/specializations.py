@@ -109,7 +109,7 @@ def main(argv=None):
     row("hex8R axis-aligned boxes (vs any parallelepiped)", t_plain,
         per_step(quiet(general_hex8r(beam(), keep_parallelepiped=True)), n))
     split_off = quiet(base)
-    split_off.solver._steps[False] = (split_off.solver._steps[False][0], split_off.solver._general_update(False))
+    split_off.solver._predictor[False] = split_off.solver._general_predictor(False)
     row("split nodal update (vs the general per-node update)", t_plain, per_step(split_off, n))
     row("isotropic path (λ, μ) vs full 6×6 D", t_plain,
         per_step(quiet(beam(material=ortho, orientation=orientation_matrix((1, 1, 0), (0, 0, 1)))), n))
@@ -139,8 +139,9 @@ def main(argv=None):
     for _ in range(reps):
         wp.launch(advance_clock, dim=1, inputs=[clock], device="cpu")
     t_plain_launch = (time.perf_counter() - t0) / reps
-    row("recorded launch vs plain wp.launch (one kernel)", t_rec, t_plain_launch,
-        f"a step is {sum(map(len, quiet(base).solver._steps[False])) + 1} launches")
+    solver = quiet(base).solver
+    launches = len(solver._element_forces[False]) + len(solver._predictor[False]) + 1
+    row("recorded launch vs plain wp.launch (one kernel)", t_rec, t_plain_launch, f"a step is {launches} launches")
     # captured graphs of the steps between outputs, on a small scene where launches matter
     small = beam(n=(60, 4, 2))
     every = 50 * 0.9 * small.stable_dt
@@ -170,15 +171,15 @@ def main(argv=None):
     row("contact increment in one launch (vs a launch per phase)", t_stepping, per_step(stepping, 1000),
         "sandwich, 20 % crack, both stepping one by one")
     c.fused = True
-    original = c.correct
+    original = c.increment
 
     def always_rebuild(energy):
         c._stale = True
         original(energy)
 
-    c.correct = always_rebuild
+    c.increment = always_rebuild
     t_rebuild = per_step(stepping, 1000)
-    c.correct = original
+    c.increment = original
     row("HashGrid rebuild only past half the skin (vs every step)", t_stepping, t_rebuild)
     row("captured graphs with contact (vs stepping)", t_default, t_stepping, "sandwich, 20 % crack")
     m_nc, _ = co.build(0.2, False, 80, 2, 0.0, "cpu")

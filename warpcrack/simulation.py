@@ -21,6 +21,7 @@ import time
 import numpy as np
 import warp as wp
 
+from . import integrate
 from .model import Model, State
 from .output import (ContactRecorder, CrackPointRecorder, EnergyRecorder, FieldWriter, HistoryRecorder,
                      energy_record, truncate_csv)
@@ -253,8 +254,8 @@ class Simulation:
         return os.path.join(self.outputs.dir, name) if self.outputs.dir else None
 
     def _set_clock(self, dt_prev: float, dt_next: float) -> None:
-        self._clock_host[:] = (self.time, dt_prev, dt_next, self.step_count)
-        self.state.clock.assign(self._clock_host)
+        integrate.write_clock(self.state.clock, self._clock_host, time=self.time, dt_prev=dt_prev, dt_next=dt_next,
+                              step=self.step_count)
 
     def set_dt(self, dt: float) -> None:
         """Change Δt from the next increment on (E3 handles the change)."""

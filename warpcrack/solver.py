@@ -1,23 +1,21 @@
 """Explicit central-difference solver (DESIGN §1.2, §2.3); the run loop with outputs and guards is
 ``warpcrack.simulation``.
 
-``ExplicitSolver.step`` reads like the algorithm: internal force → damping → external force → update. Kernel
-variants are chosen when the solver is built (DESIGN §2.4) and their launches are recorded once, so a step costs a
-handful of pre-packed launches.
+``ExplicitSolver.step`` reads like DESIGN §1.8: element forces → penalty forces → predictor → candidate update →
+normal correction → friction → corrector. Kernel variants are chosen when the solver is built (DESIGN §2.4) and
+their launches are recorded once (``warpcrack.integrate``), so a step costs a handful of pre-packed launches.
 """
 
 from __future__ import annotations
 
-import functools
 import logging
 
 import numpy as np
 import warp as wp
 
 from .kernels.hex8r import eval_hex8r_internal_force_kernel
-from .kernels.integrate import (CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY, advance_clock,
-                                integrate_central_difference_kernel, integrate_free_nodes_kernel,
-                                prepare_special_nodes_kernel)
+from . import integrate
+from .kernels.integrate import CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY
 from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .model import Model, State
 
@@ -57,8 +55,14 @@ class ExplicitSolver:
 
             self.contact = ContactSystem(model, state)
             self._contact_mode = CONTACT_PENALTY if self.contact.method == "penalty" else CONTACT_KINEMATIC
-        self._steps = {False: self._record(energy=False), True: self._record(energy=True)}
-        self._advance = wp.launch(advance_clock, dim=1, inputs=[state.clock], device=model.device, record_cmd=True)
+        self._listed = integrate.listed_nodes(model, self.control)  # loaded or prescribed nodes (split predictor)
+        # the launches of an increment, recorded once (their arguments never change), without and with energies
+        self._element_forces = {e: self._element_launches(e) for e in (False, True)}
+        self._predictor = {e: self._record_predictor(e) for e in (False, True)}
+        self._advance = integrate.advance_clock(model, state)
+        if self._contact_mode == CONTACT_KINEMATIC:  # the corrector of the launch-per-phase contact increment
+            self._corrector = {e: integrate.correct_central_difference(model, state, self.contact.forces, energy=e)
+                               for e in (False, True)}
         self._graphs = {}  # steps → captured graph of that many plain steps
 
     def _element_launches(self, energy: bool) -> list:
@@ -86,65 +90,61 @@ class ExplicitSolver:
                                   record_cmd=True))
         return cmds
 
-    def _record(self, energy: bool) -> tuple[list, list]:
-        """(element-force launches, nodal-update launches) of one increment.
+    def _record_predictor(self, energy: bool) -> list:
+        """The predictor launches of one increment (DESIGN §1.8 step 1; the whole update without kinematic contact).
 
-        The nodal update of a step without energy bookkeeping and without gravity is split (DESIGN §2.4): the few
-        loaded or prescribed nodes are prepared by one small launch, then one branch-free update runs over all
-        nodes. Energy steps (and models with gravity) use the general update, which does everything per node.
+        A step without energy bookkeeping and without gravity is split (DESIGN §2.4): the few loaded or prescribed
+        nodes are updated apart by two small launches around one branch-free update over all nodes
+        (``kernels.integrate``). Energy steps (and models with gravity) use the general update, which does
+        everything per node.
         """
         m, s, c = self.model, self.state, self.control
-        elements = self._element_launches(energy)
-        alpha_on, gravity_on = m.alpha > 0.0, bool(np.any(m.gravity != 0.0))
-        launch = functools.partial(wp.launch, device=m.device, record_cmd=True)
-        if not energy and not gravity_on:
-            special = np.flatnonzero((m.bc_mask.numpy() != 0) | (np.diff(c.load_offsets.numpy()) > 0))
-            update = []
-            if special.size:
-                self._special_nodes = wp.array(special.astype(np.int32), dtype=wp.int32, device=m.device)
-                update.append(launch(
-                    prepare_special_nodes_kernel(alpha_on, self._contact_mode, m.has_damping), dim=special.size,
-                    inputs=[self._special_nodes, m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, float(m.alpha),
-                            c.load_offsets, c.load_force, c.load_amplitude, c.amp_kind, c.amp_params, c.table_t,
-                            c.table_v, s.clock, s.v_half, s.f_contact, s.f_int, s.f_damp, s.w_ext, s.f_ext_n]))
-            update.append(launch(
-                integrate_free_nodes_kernel(alpha_on, self._contact_mode, m.has_damping), dim=m.node_count,
-                inputs=[m.mass, float(m.alpha), s.clock, s.f_int, s.f_damp, s.u, s.v_half, s.w_damp, s.f_contact,
-                        s.w_contact, s.a, s.f_damp_n]))
-            return elements, update
-        return elements, self._general_update(energy)
+        if energy or np.any(m.gravity != 0.0):
+            return self._general_predictor(energy)
+        mode = self._contact_mode
+        free = integrate.integrate_free_nodes(m, s, contact=mode)
+        if self._listed is None:
+            return [free]
+        return [integrate.integrate_listed_nodes(m, s, c, self._listed, contact=mode), free,
+                integrate.store_listed_nodes(m, s, self._listed, contact=mode)]
 
-    def _general_update(self, energy: bool) -> list:
-        """The nodal update that does everything per node (loads, prescribed motion, gravity, energy terms)."""
-        m, s, c = self.model, self.state, self.control
-        kernel = integrate_central_difference_kernel(
-            energy=energy, alpha_damping=m.alpha > 0.0, gravity=bool(np.any(m.gravity != 0.0)),
-            contact=self._contact_mode, damping=m.has_damping)
-        return [wp.launch(
-            kernel, dim=m.node_count,
-            inputs=[m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, wp.vec3(*m.gravity.tolist()), float(m.alpha),
-                    c.load_offsets, c.load_force, c.load_amplitude, c.amp_kind, c.amp_params, c.table_t, c.table_v,
-                    s.clock, s.f_int, s.f_damp, s.u, s.v_half, s.w_ext, s.w_damp, s.f_contact, s.w_contact],
-            outputs=[s.a, s.f_ext_n, s.f_damp_n, s.energy], device=m.device, record_cmd=True)]
+    def _general_predictor(self, energy: bool) -> list:
+        """The predictor that does everything per node (loads, prescribed motion, gravity, energy terms)."""
+        return [integrate.integrate_central_difference(self.model, self.state, self.control, energy=energy,
+                                                       contact=self._contact_mode)]
 
     def step(self, energy: bool = False) -> None:
-        """Advance the state by one increment Δt_{n+1} (the clock's); ``energy`` also fills state.energy at t_n."""
-        elements, update = self._steps[energy]
+        """Advance the state by one increment Δt_{n+1} (the clock's), DESIGN §1.8; ``energy`` also fills
+        state.energy at t_n. The clock is advanced apart (``advance_clock``), after the outputs of step n."""
+        contact = self.contact
         if energy:
             self.state.energy.zero_()
-        # internal force f_int(u_n) and damping force (β K v_{n−½}, bulk viscosity, viscous hourglass)
-        for cmd in elements:
+        # element forces: f_int(u_n) and the damping force (β K v_{n−½}, bulk viscosity, viscous hourglass), E2
+        for cmd in self._element_forces[energy]:
             cmd.launch()
         if self._contact_mode == CONTACT_PENALTY:
-            # penalty contact force k_p δ(u_n), applied like an external force (DESIGN §1.10)
-            self.contact.penalty_force(energy)
-        # external force f_ext(t_n), E2 → a_n, E3 → v_{n+½}, E4 → u_{n+1}, prescribed dofs; with kinematic
-        # contact this is the predictor a*, v*, u* (DESIGN §1.8 step 1)
-        for cmd in update:
+            # penalty forces: k_p δ(u_n) into f_contact, applied like an external force (§1.10)
+            contact.eval_penalty_forces(energy)
+        # predictor: f_ext(t_n) and reactions, a*_n (E2), v*_{n+½} (E3), u*_{n+1} (E4) (§1.8 step 1); without
+        # kinematic contact this is the whole update
+        for cmd in self._predictor[energy]:
             cmd.launch()
-        if self._contact_mode == CONTACT_KINEMATIC:
-            # search, iterated normal correction, friction, corrector (DESIGN §1.8 steps 2–5)
-            self.contact.correct(energy)
+        if self._contact_mode != CONTACT_KINEMATIC:
+            return
+        if contact.fused:
+            # steps 2–5 in one launch: the four phases below, the same functions in the same order (§2.3)
+            contact.increment(energy)
+            return
+        # candidate update: projection in the predicted configuration, rebuild when stale, mirror pairing (step 2)
+        contact.update_candidates()
+        # normal correction: projected-Jacobi passes to tolerance, non-convergence reported (step 3, E8)
+        contact.correct_normal()
+        # friction: the sticking force, capped at μ λ (step 4, E9)
+        contact.correct_friction()
+        # corrector: a = a* + M⁻¹ f_c, then v_{n+½}, u_{n+1} and the work terms on the contact nodes (step 5, E10);
+        # nothing to correct without an active constraint unless the contact work enters the energies
+        if contact.active or energy:
+            self._corrector[energy].launch()
 
     def advance_clock(self) -> None:
         """t_{n+1} = t_n + Δt_{n+1} on the device (after outputs of step n were sampled)."""
