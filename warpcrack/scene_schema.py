@@ -129,7 +129,7 @@ def _fields_schema(cls, *, skip=(), bounds=None, choices=None, by_constructor=Fa
 
 def _contact_schema() -> dict:
     """[contact]: ``method`` (the contact methods, or "off") and every other ``ContactSettings`` field."""
-    from .contact import METHODS, SLIDINGS, WEIGHTINGS, ContactSettings
+    from .contact.settings import METHODS, SLIDINGS, WEIGHTINGS, ContactSettings
 
     return _fields_schema(ContactSettings, choices={"method": METHODS + ("off",), "weighting": WEIGHTINGS,
                                                     "sliding": SLIDINGS},
