@@ -65,18 +65,18 @@ def quiet(model, **kw):
 def general_hex8r(model, keep_parallelepiped=False):
     """Put every hex8R block of a finalized model back on the general path (per-node b_I and γ_Iα), or — with
     ``keep_parallelepiped`` — on the parallelepiped path without the axis-aligned one. Before the Simulation."""
-    from warpcrack import elements as el
+    from warpcrack.elements import hexahedron
 
     for blk in model.blocks:
-        if blk.kind != "hex8r" or not blk.parallelepiped:
+        if blk.kind != "hex8r" or not blk.arrays.parallelepiped:
             continue
         if keep_parallelepiped:
-            blk.axis_aligned = False
+            blk.arrays.axis_aligned = False
             continue
         first = np.unique(blk.elem_shape, return_index=True)[1]
-        _, grad = el.hex8_volume_and_mean_gradient(model.coords[blk.connectivity[first]])
-        blk.device_arrays["shape_b"] = wp.array(grad.astype(np.float32), dtype=wp.vec3, device=model.device)
-        blk.parallelepiped = blk.axis_aligned = False
+        _, grad = hexahedron.volume_and_mean_gradient(model.coords[blk.connectivity[first]])
+        blk.arrays.shape_b = wp.array(grad.astype(np.float32), dtype=wp.vec3, device=model.device)
+        blk.arrays.parallelepiped = blk.arrays.axis_aligned = False
     return model
 
 

@@ -172,7 +172,7 @@ def assemble_free_stiffness(model, chunk: int = ASSEMBLY_CHUNK) -> sp.csr_matrix
     index = np.int32 if n < 2**31 else np.int64
     rows, cols, vals = [], [], []
     for b in model.blocks:
-        k = b.type.node_count
+        k = b.formulation.node_count
         for start in range(0, b.element_count, chunk):
             conn = b.connectivity[start:start + chunk]
             dofs = position[(3 * conn[:, :, None] + np.arange(3)).reshape(-1, 3 * k)]

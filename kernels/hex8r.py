@@ -43,6 +43,56 @@ def anisotropic_stress(H: wp.mat33, D: mat66) -> wp.mat33:
     return wp.mat33(s[0], s[5], s[4], s[5], s[1], s[3], s[4], s[3], s[2])
 
 
+@wp.func(inline=True)
+def bulk_viscous_stress(c_b: wp.float32, Hv: wp.mat33) -> wp.mat33:
+    """Linear bulk-viscosity stress c_b ε̇_vol I with ε̇_vol = tr(Ḣ) [Pa] (c_b = b1 ρ c_d L_e)."""
+    return c_b * wp.trace(Hv) * wp.identity(n=3, dtype=wp.float32)
+
+
+@wp.func(inline=True)
+def hourglass_energy(hq0: wp.vec3, hq1: wp.vec3, hq2: wp.vec3, hq3: wp.vec3, q0: wp.vec3, q1: wp.vec3, q2: wp.vec3,
+                     q3: wp.vec3) -> wp.float32:
+    """Stiffness-form hourglass energy ½ Σ_α (C q_α)·q_α [J] from the hourglass forces hq_α = C q_α."""
+    return wp.float32(0.5) * (wp.dot(hq0, q0) + wp.dot(hq1, q1) + wp.dot(hq2, q2) + wp.dot(hq3, q3))
+
+
+@wp.func(inline=True)
+def mean_gradient_moments(elem_nodes: wp.array2d(dtype=wp.int32), shape_b: wp.array2d(dtype=wp.vec3),
+                          shape_gamma: wp.array2d(dtype=wp.vec4), e: int, s: int, x: wp.array(dtype=wp.vec3),
+                          x_ref: wp.vec3):
+    """General shape: H = Σ_I (x_I − x_ref) ⊗ b_I and the hourglass moments q_α = Σ_I γ_Iα (x_I − x_ref).
+
+    Σ_I b_I = 0 and Σ_I γ_Iα = 0, so a reference value (node 0's displacement) changes neither H nor q but removes
+    the float32 cancellation when the element mostly translates.
+    """
+    H = wp.mat33(0.0)
+    q0 = wp.vec3(0.0)
+    q1 = wp.vec3(0.0)
+    q2 = wp.vec3(0.0)
+    q3 = wp.vec3(0.0)
+    for I in range(8):
+        b_I = shape_b[s, I]
+        g_I = shape_gamma[s, I]
+        x_I = x[elem_nodes[e, I]] - x_ref
+        H += wp.outer(x_I, b_I)
+        q0 += g_I[0] * x_I
+        q1 += g_I[1] * x_I
+        q2 += g_I[2] * x_I
+        q3 += g_I[3] * x_I
+    return H, q0, q1, q2, q3
+
+
+@wp.func(inline=True)
+def add_mean_gradient_forces(f: wp.array(dtype=wp.vec3), elem_nodes: wp.array2d(dtype=wp.int32),
+                             shape_b: wp.array2d(dtype=wp.vec3), shape_gamma: wp.array2d(dtype=wp.vec4), e: int,
+                             s: int, sigma: wp.mat33, h0: wp.vec3, h1: wp.vec3, h2: wp.vec3, h3: wp.vec3):
+    """General shape: f_I += σ b_I + Σ_α γ_Iα h_α (σ already multiplied by V), atomically."""
+    for I in range(8):
+        b_I = shape_b[s, I]
+        g_I = shape_gamma[s, I]
+        wp.atomic_add(f, elem_nodes[e, I], sigma * b_I + g_I[0] * h0 + g_I[1] * h1 + g_I[2] * h2 + g_I[3] * h3)
+
+
 @wp.func
 def scale_columns(A: wp.mat33, d: wp.vec3) -> wp.mat33:
     """A diag(d)."""
@@ -66,13 +116,37 @@ def add_to_nodes(f: wp.array(dtype=wp.vec3), n0: int, n1: int, n2: int, n3: int,
     wp.atomic_add(f, n7, f7)
 
 
+@wp.func(inline=True)
+def parallelepiped_gradient(U: wp.mat33, B: wp.mat33) -> wp.mat33:
+    """Parallelepiped: H = [U_ξ U_η U_ζ] B from the linear moments U of the node values."""
+    return U * B
+
+
+@wp.func(inline=True)
+def axis_aligned_gradient(U: wp.mat33, Bd: wp.vec3) -> wp.mat33:
+    """Axis-aligned box (B diagonal, entries Bd): H = U diag(Bd)."""
+    return scale_columns(U, Bd)
+
+
+@wp.func(inline=True)
+def parallelepiped_force_moments(sigma: wp.mat33, B: wp.mat33) -> wp.mat33:
+    """Parallelepiped: rows k of B σ are the ξ, η, ζ moments of the uniform-strain forces σ b_I."""
+    return B * sigma
+
+
+@wp.func(inline=True)
+def axis_aligned_force_moments(sigma: wp.mat33, Bd: wp.vec3) -> wp.mat33:
+    """Axis-aligned box: diag(Bd) σ (= (σ diag(Bd))ᵀ, σ symmetric)."""
+    return wp.transpose(scale_columns(sigma, Bd))
+
+
 @wp.func
 def node_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, p3: wp.vec3, p4: wp.vec3, p5: wp.vec3, p6: wp.vec3,
                  p7: wp.vec3):
     """Moments Σ_I s_I p_I of eight node values (VTK order) over the sign patterns of the reference nodes.
 
     Returns the linear moments as the columns of a matrix [U_ξ U_η U_ζ] and the hourglass moments
-    (U_ηζ, U_ζξ, U_ξη, U_ξηζ) in the order of the F&B base vectors Γ_α (``warpcrack.elements.HOURGLASS_BASE``).
+    (U_ηζ, U_ζξ, U_ξη, U_ξηζ) in the order of the F&B base vectors Γ_α (``warpcrack.elements.hex8r.HOURGLASS_BASE``).
     The node values enter first as differences (p_1 − p_0, ...), so a translating element cancels exactly.
     """
     # ξ stage on the node pairs that differ in ξ only: (0,1), (3,2), (4,5), (7,6)
@@ -164,26 +238,17 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
         shape_D: wp.array(dtype=mat66),
         shape_bulk: wp.array(dtype=wp.float32),
         beta: wp.float32,
-        # Data in:
-        u: wp.array(dtype=wp.vec3),
-        v_half: wp.array(dtype=wp.vec3),
+        # In:
+        u_in: wp.array(dtype=wp.vec3),
+        v_half_in: wp.array(dtype=wp.vec3),
         # Out:
-        f_int: wp.array(dtype=wp.vec3),
-        f_damp: wp.array(dtype=wp.vec3),
+        f_int_out: wp.array(dtype=wp.vec3),
+        f_damp_out: wp.array(dtype=wp.vec3),
         energy_out: wp.array(dtype=wp.float64),
     ):
         e = wp.tid()
         s = elem_shape[e]
-        H = wp.mat33(0.0)
-        q0 = wp.vec3(0.0)
-        q1 = wp.vec3(0.0)
-        q2 = wp.vec3(0.0)
-        q3 = wp.vec3(0.0)
-        Hv = wp.mat33(0.0)
-        r0 = wp.vec3(0.0)
-        r1 = wp.vec3(0.0)
-        r2 = wp.vec3(0.0)
-        r3 = wp.vec3(0.0)
+        # displacement gradient H and hourglass moments q_α (rates Hv, r_α from v_{n−½} for the damping force)
         if wp.static(parallelepiped):
             n0 = elem_nodes[e, 0]
             n1 = elem_nodes[e, 1]
@@ -194,41 +259,28 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
             n6 = elem_nodes[e, 6]
             n7 = elem_nodes[e, 7]
             B = wp.matrix_from_rows(shape_b[s, 0], shape_b[s, 1], shape_b[s, 2])
-            U, q0, q1, q2, q3 = node_moments(u[n0], u[n1], u[n2], u[n3], u[n4], u[n5], u[n6], u[n7])
+            U, q0, q1, q2, q3 = node_moments(u_in[n0], u_in[n1], u_in[n2], u_in[n3], u_in[n4], u_in[n5], u_in[n6],
+                                             u_in[n7])
             Bd = wp.vec3(B[0, 0], B[1, 1], B[2, 2])
             if wp.static(axis_aligned):
-                H = scale_columns(U, Bd)
+                H = axis_aligned_gradient(U, Bd)
             else:
-                H = U * B
+                H = parallelepiped_gradient(U, B)
             if wp.static(need_velocity):
-                V, r0, r1, r2, r3 = node_moments(v_half[n0], v_half[n1], v_half[n2], v_half[n3], v_half[n4],
-                                                 v_half[n5], v_half[n6], v_half[n7])
+                V, r0, r1, r2, r3 = node_moments(v_half_in[n0], v_half_in[n1], v_half_in[n2], v_half_in[n3],
+                                                 v_half_in[n4], v_half_in[n5], v_half_in[n6], v_half_in[n7])
                 if wp.static(axis_aligned):
-                    Hv = scale_columns(V, Bd)
+                    Hv = axis_aligned_gradient(V, Bd)
                 else:
-                    Hv = V * B
+                    Hv = parallelepiped_gradient(V, B)
         else:
-            # Σ_I b_I = 0 and Σ_I γ_Iα = 0, so displacements relative to node 0 give the same H and q with less
-            # float32 cancellation when the element mostly translates.
-            u_ref = u[elem_nodes[e, 0]]
-            for I in range(8):
-                node = elem_nodes[e, I]
-                b_I = shape_b[s, I]
-                g_I = shape_gamma[s, I]
-                u_I = u[node] - u_ref
-                H += wp.outer(u_I, b_I)
-                q0 += g_I[0] * u_I
-                q1 += g_I[1] * u_I
-                q2 += g_I[2] * u_I
-                q3 += g_I[3] * u_I
-                if wp.static(need_velocity):
-                    v_I = v_half[node]
-                    Hv += wp.outer(v_I, b_I)
-                    r0 += g_I[0] * v_I
-                    r1 += g_I[1] * v_I
-                    r2 += g_I[2] * v_I
-                    r3 += g_I[3] * v_I
+            H, q0, q1, q2, q3 = mean_gradient_moments(elem_nodes, shape_b, shape_gamma, e, s, u_in,
+                                                      u_in[elem_nodes[e, 0]])
+            if wp.static(need_velocity):
+                Hv, r0, r1, r2, r3 = mean_gradient_moments(elem_nodes, shape_b, shape_gamma, e, s, v_half_in,
+                                                           wp.vec3(0.0))
 
+        # uniform-strain stress (times V) and stiffness-form hourglass forces C q_α
         vol = shape_volume[s]
         if wp.static(orthotropic):
             sigma = anisotropic_stress(H, shape_D[s])
@@ -247,9 +299,10 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
             hq2 = C * q2
             hq3 = C * q3
             if wp.static(energy):
-                e_hg = wp.float32(0.5) * (wp.dot(hq0, q0) + wp.dot(hq1, q1) + wp.dot(hq2, q2) + wp.dot(hq3, q3))
-                wp.atomic_add(energy_out, E_HOURGLASS, wp.float64(e_hg))
+                wp.atomic_add(energy_out, E_HOURGLASS, wp.float64(hourglass_energy(hq0, hq1, hq2, hq3, q0, q1, q2,
+                                                                                    q3)))
 
+        # damping stress (times V) and hourglass damping forces: β K v, bulk viscosity, viscous hourglass
         if wp.static(need_velocity):
             sigma_d = wp.mat33(0.0)
             dq0 = wp.vec3(0.0)
@@ -268,7 +321,7 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
                     dq2 = (beta * C) * r2
                     dq3 = (beta * C) * r3
             if wp.static(bulk_viscosity):
-                sigma_d += shape_bulk[s] * wp.trace(Hv) * wp.identity(n=3, dtype=wp.float32)
+                sigma_d += bulk_viscous_stress(shape_bulk[s], Hv)
             if wp.static(viscous_hourglass):
                 dq0 += C * r0
                 dq1 += C * r1
@@ -276,30 +329,26 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
                 dq3 += C * r3
             sigma_d = vol * sigma_d
 
+        # nodal forces f_I = σ b_I + Σ_α γ_Iα h_α, scattered atomically (elements share nodes)
         if wp.static(parallelepiped):
-            # f_I = σ b_I + Σ_α Γ_Iα C q_α: moments (Bσ)_row k for ξ, η, ζ and hq_α for the hourglass patterns
+            # moments (Bσ)_row k for ξ, η, ζ and hq_α for the hourglass patterns, then the inverse butterfly
             if wp.static(axis_aligned):
-                P = wp.transpose(scale_columns(sigma, Bd))  # diag(B) σ, σ symmetric
+                P = axis_aligned_force_moments(sigma, Bd)
             else:
-                P = B * sigma
+                P = parallelepiped_force_moments(sigma, B)
             f0, f1, f2, f3, f4, f5, f6, f7 = node_values(P[0], P[1], P[2], hq0, hq1, hq2, hq3)
-            add_to_nodes(f_int, n0, n1, n2, n3, n4, n5, n6, n7, f0, f1, f2, f3, f4, f5, f6, f7)
+            add_to_nodes(f_int_out, n0, n1, n2, n3, n4, n5, n6, n7, f0, f1, f2, f3, f4, f5, f6, f7)
             if wp.static(need_velocity):
                 if wp.static(axis_aligned):
-                    Pd = wp.transpose(scale_columns(sigma_d, Bd))
+                    Pd = axis_aligned_force_moments(sigma_d, Bd)
                 else:
-                    Pd = B * sigma_d
+                    Pd = parallelepiped_force_moments(sigma_d, B)
                 d0, d1, d2, d3, d4, d5, d6, d7 = node_values(Pd[0], Pd[1], Pd[2], dq0, dq1, dq2, dq3)
-                add_to_nodes(f_damp, n0, n1, n2, n3, n4, n5, n6, n7, d0, d1, d2, d3, d4, d5, d6, d7)
+                add_to_nodes(f_damp_out, n0, n1, n2, n3, n4, n5, n6, n7, d0, d1, d2, d3, d4, d5, d6, d7)
         else:
-            for I in range(8):
-                node = elem_nodes[e, I]
-                b_I = shape_b[s, I]
-                g_I = shape_gamma[s, I]
-                f = sigma * b_I + g_I[0] * hq0 + g_I[1] * hq1 + g_I[2] * hq2 + g_I[3] * hq3
-                wp.atomic_add(f_int, node, f)
-                if wp.static(need_velocity):
-                    fd = sigma_d * b_I + g_I[0] * dq0 + g_I[1] * dq1 + g_I[2] * dq2 + g_I[3] * dq3
-                    wp.atomic_add(f_damp, node, fd)
+            add_mean_gradient_forces(f_int_out, elem_nodes, shape_b, shape_gamma, e, s, sigma, hq0, hq1, hq2, hq3)
+            if wp.static(need_velocity):
+                add_mean_gradient_forces(f_damp_out, elem_nodes, shape_b, shape_gamma, e, s, sigma_d, dq0, dq1, dq2,
+                                         dq3)
 
     return eval_hex8r_internal_force

@@ -1,14 +1,14 @@
 """Elements described by a stored element stiffness K_e: hex8 (2×2×2 Gauss, B-bar), hex8I, tet4 (DESIGN §1.4).
 
-K_e is computed at build time (``warpcrack.elements``) once per distinct element shape and indexed per element,
-so a structured mesh stores a handful of 24×24 matrices. They are kept in float64: see the matrix-vector product.
-f_int,e = K_e u_e; Rayleigh β adds β K_e v_e to the damping force and linear bulk viscosity adds c_b ε̇_vol b_I
-with the element's mean gradient b.
+K_e is computed at build time (``warpcrack.elements``; the launcher is ``warpcrack.elements.stored_stiffness``)
+once per distinct element shape and indexed per element, so a structured mesh stores a handful of 24×24 matrices.
+They are kept in float64: see the matrix-vector product. f_int,e = K_e u_e; Rayleigh β adds β K_e v_e to the damping
+force and linear bulk viscosity adds c_b ε̇_vol b_I with the element's mean gradient b.
 
-K_e is stored by columns in blocks of four rows (``warpcrack.model.stiffness_columns``) and the product is
-accumulated column by column, f += K_:c u_c, in float64: twelve independent 4-row accumulators (six row blocks × even/odd columns)
-instead of one dependency chain per row, so the loop runs at the FMA throughput rather than its latency (hex8i,
-10k elements: 156 → 90 ns per element on this CPU; tet4 37 → 28).
+K_e is stored by columns in blocks of four rows (``warpcrack.elements.stored_stiffness.stiffness_columns``) and the
+product is accumulated column by column, f += K_:c u_c, in float64: twelve independent 4-row accumulators (six row
+blocks × even/odd columns) instead of one dependency chain per row, so the loop runs at the FMA throughput rather
+than its latency (hex8i, 10k elements: 156 → 90 ns per element on this CPU; tet4 37 → 28).
 """
 
 import functools
@@ -80,12 +80,12 @@ def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk
         shape_b: wp.array2d(dtype=wp.vec3),
         shape_bulk: wp.array(dtype=wp.float32),
         beta: wp.float32,
-        # Data in:
-        u: wp.array(dtype=wp.vec3),
-        v_half: wp.array(dtype=wp.vec3),
+        # In:
+        u_in: wp.array(dtype=wp.vec3),
+        v_half_in: wp.array(dtype=wp.vec3),
         # Out:
-        f_int: wp.array(dtype=wp.vec3),
-        f_damp: wp.array(dtype=wp.vec3),
+        f_int_out: wp.array(dtype=wp.vec3),
+        f_damp_out: wp.array(dtype=wp.vec3),
     ):
         e = wp.tid()
         s = elem_shape[e]
@@ -93,22 +93,22 @@ def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk
         v_e = vec_e()
         # K_e annihilates rigid translations, so use displacements relative to the first node: in float32 this
         # removes the cancellation between large nodal terms when the element mostly translates.
-        u_ref = u[elem_nodes[e, 0]]
+        u_ref = u_in[elem_nodes[e, 0]]
         for I in range(wp.static(node_count)):
             node = elem_nodes[e, I]
-            u_I = u[node] - u_ref
+            u_I = u_in[node] - u_ref
             u_e[3 * I + 0] = wp.float64(u_I[0])
             u_e[3 * I + 1] = wp.float64(u_I[1])
             u_e[3 * I + 2] = wp.float64(u_I[2])
             if wp.static(beta_damping):
-                v_I = beta * v_half[node]
+                v_I = beta * v_half_in[node]
                 v_e[3 * I + 0] = wp.float64(v_I[0])
                 v_e[3 * I + 1] = wp.float64(v_I[1])
                 v_e[3 * I + 2] = wp.float64(v_I[2])
         eps_vol_rate = wp.float32(0.0)
         if wp.static(bulk_viscosity):
             for I in range(wp.static(node_count)):
-                eps_vol_rate += wp.dot(shape_b[s, I], v_half[elem_nodes[e, I]])
+                eps_vol_rate += wp.dot(shape_b[s, I], v_half_in[elem_nodes[e, I]])
         q = shape_bulk[s] * eps_vol_rate
         acc = column_product(shape_K, s, u_e)
         acc_d = vec_e()
@@ -120,10 +120,10 @@ def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk
             if wp.static(beta_damping):
                 fd = wp.vec3(wp.float32(acc_d[3 * I]), wp.float32(acc_d[3 * I + 1]), wp.float32(acc_d[3 * I + 2]))
             node = elem_nodes[e, I]
-            wp.atomic_add(f_int, node, f)
+            wp.atomic_add(f_int_out, node, f)
             if wp.static(beta_damping or bulk_viscosity):
                 if wp.static(bulk_viscosity):
                     fd += q * shape_b[s, I]
-                wp.atomic_add(f_damp, node, fd)
+                wp.atomic_add(f_damp_out, node, fd)
 
     return eval_stored_stiffness_force

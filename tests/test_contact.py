@@ -9,7 +9,7 @@ import pytest
 import warp as wp
 
 import warpcrack as wc
-from warpcrack import elements as el
+from warpcrack.elements import hexahedron
 from warpcrack.kernels import contact as kc
 from warpcrack.mesh import Layer, box_mesh
 
@@ -23,7 +23,7 @@ FORCE_RTOL = 1e-5  # float32 contact forces against closed-form values
 
 
 def cube(origin, size=H):
-    return el.hex8_reference_nodes() * 0.5 * size + 0.5 * size + np.asarray(origin, dtype=float)
+    return hexahedron.reference_nodes() * 0.5 * size + 0.5 * size + np.asarray(origin, dtype=float)
 
 
 def momentum(sim):

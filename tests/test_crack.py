@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from warpcrack import Isotropic
-from warpcrack import elements as el
+from warpcrack.elements import hexahedron, tet4
 from warpcrack.crack import (LOCAL_FACES, Crack, FaceRegion, NodeSetRegion, PlaneRegion, _area_vectors, _nodal_areas,
                              split_crack)
 from warpcrack.mesh import Layer, Mesh, MeshError, box_mesh
@@ -29,8 +29,8 @@ def beam(request) -> Mesh:
 def volumes(mesh: Mesh) -> np.ndarray:
     X = mesh.points[mesh.cells]
     if mesh.cell_type == "hexahedron":
-        return el.hex8_volume_and_mean_gradient(X)[0]
-    return el.tet4_geometry(X)[0]
+        return hexahedron.volume_and_mean_gradient(X)[0]
+    return tet4.geometry(X)[0]
 
 
 def centroids(mesh: Mesh) -> np.ndarray:

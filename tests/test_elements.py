@@ -5,6 +5,7 @@ import pytest
 
 import warpcrack as wc
 from warpcrack import elements as el
+from warpcrack.elements import hex8r, hexahedron, tet4
 from warpcrack.solver import internal_force
 
 STEEL = wc.Isotropic(210e9, 0.3, 7850.0, name="steel")
@@ -87,7 +88,7 @@ def test_patch_test_linear_field(kind, material):
     # the boundary forces balance (no net force), and work = 2 × strain energy
     assert np.abs(f.sum(axis=0)).max() < FORCE_RTOL * f_char * 27
     X = pts[conn]
-    volume = (el.tet4_geometry(X)[0] if kind == "tet4" else el.hex8_volume_and_mean_gradient(X)[0]).sum()
+    volume = el.element_type(kind).geometry(X)[0].sum()
     energy_exact = 0.5 * ev @ D @ ev * volume
     assert abs(0.5 * np.sum(u * f) - energy_exact) < ENERGY_RTOL * energy_exact * 10
 
@@ -109,7 +110,7 @@ def test_rigid_body_motion_gives_no_force(kind):
 def test_stiffness_symmetric_with_six_zero_modes(kind):
     """Rung 2: K_e symmetric, exactly 6 zero eigenvalues (rigid-body modes)."""
     pts, conn = patch_mesh(kind)
-    K = el.element_stiffness(kind, pts[conn[:3]], STEEL.stiffness_matrix())
+    K = el.element_type(kind).stiffness(pts[conn[:3]], STEEL.stiffness_matrix())
     for Ke in K:
         assert np.abs(Ke - Ke.T).max() < 1e-12 * np.abs(Ke).max()
         ev = np.linalg.eigvalsh(Ke)
@@ -124,15 +125,15 @@ def test_hex8r_hourglass_modes():
     pts, conn = distorted_cube_mesh()
     X = pts[conn[:2]]
     D = STEEL.stiffness_matrix()
-    K0 = el.element_stiffness("hex8r", X, D, hourglass_kappa=0.0)
-    K1 = el.element_stiffness("hex8r", X, D, hourglass_kappa=0.05)
+    K0 = hex8r.element_stiffness(X, D, hourglass_kappa=0.0)
+    K1 = hex8r.element_stiffness(X, D, hourglass_kappa=0.05)
     for Ke0, Ke1 in zip(K0, K1):
         ev0 = np.linalg.eigvalsh(Ke0)
         assert (np.abs(ev0) < 1e-9 * ev0.max()).sum() == 18
         ev1 = np.linalg.eigvalsh(Ke1)
         assert (np.abs(ev1) < 1e-9 * ev1.max()).sum() == 6
-    V, b = el.hex8_volume_and_mean_gradient(X)
-    gamma = el.hourglass_vectors(X, b)
+    V, b = hexahedron.volume_and_mean_gradient(X)
+    gamma = hex8r.hourglass_vectors(X, b)
     linear = np.concatenate([np.ones((2, 8, 1)), X], axis=2)  # 1, x, y, z at the nodes
     assert np.abs(np.einsum("nIa,nIk->nak", gamma, linear)).max() < 1e-12
     # and the hourglass term of K_e does nothing to a linear displacement field
@@ -146,11 +147,11 @@ def test_hex8r_hourglass_modes():
 def test_lumped_mass_sums_to_rho_v(kind):
     """Rung 3: lumped mass sums to ρV per element and for the mesh."""
     pts, conn = patch_mesh(kind)
-    m_e = el.lumped_mass(kind, pts[conn], STEEL.rho)
+    m_e = el.element_type(kind).lumped_mass(pts[conn], STEEL.rho)
     if kind == "tet4":
-        V = el.tet4_geometry(pts[conn])[0]
+        V = tet4.geometry(pts[conn])[0]
     else:
-        V = el.hex8_volume_and_mean_gradient(pts[conn])[0]
+        V = hexahedron.volume_and_mean_gradient(pts[conn])[0]
     np.testing.assert_allclose(m_e.sum(axis=1), STEEL.rho * V, rtol=1e-12)
     model = build(kind, pts, conn)
     np.testing.assert_allclose(model.total_mass(), STEEL.rho * V.sum(), rtol=1e-12)
@@ -159,7 +160,7 @@ def test_lumped_mass_sums_to_rho_v(kind):
 def test_hex8r_unit_cube_stable_step():
     """Rung 4: unit cube hex8r Δt_e = h/(√3 c_d), and it is the model's critical step."""
     h = 1.0
-    pts = el.hex8_reference_nodes() * 0.5 * h + 0.5 * h
+    pts = hexahedron.reference_nodes() * 0.5 * h + 0.5 * h
     model = build("hex8r", pts, np.arange(8)[None])
     expected = h / (np.sqrt(3.0) * STEEL.dilatational_wave_speed())
     assert model.stable_dt == pytest.approx(expected, rel=1e-12)
@@ -184,8 +185,8 @@ def test_orthotropic_rotation_matches_rotated_geometry():
     pts, conn = distorted_cube_mesh()
     X = pts[conn[:1]]
     D = PLY.stiffness_matrix()
-    K_rot_mat = el.element_stiffness("hex8i", X, rotate_stiffness(D, R))
-    K_rot_geo = el.element_stiffness("hex8i", X @ R, D)  # coordinates in material axes: x' = Rᵀ x
+    K_rot_mat = el.element_type("hex8i").stiffness(X, rotate_stiffness(D, R))
+    K_rot_geo = el.element_type("hex8i").stiffness(X @ R, D)  # coordinates in material axes: x' = Rᵀ x
     Q = np.kron(np.eye(8), R)
     np.testing.assert_allclose(K_rot_mat[0], Q @ K_rot_geo[0] @ Q.T, rtol=0, atol=1e-9 * np.abs(K_rot_mat).max())
 
@@ -208,14 +209,15 @@ def general_hex8r_force(model, u, v):
 
     blk = model.blocks[0]
     first = np.unique(blk.elem_shape, return_index=True)[1]
-    _, grad = el.hex8_volume_and_mean_gradient(model.coords[blk.connectivity[first]])
-    fast = blk.device_arrays["shape_b"], blk.parallelepiped, blk.axis_aligned
-    blk.device_arrays["shape_b"] = wp.array(grad.astype(np.float32), dtype=wp.vec3, device=model.device)
-    blk.parallelepiped = blk.axis_aligned = False
+    _, grad = hexahedron.volume_and_mean_gradient(model.coords[blk.connectivity[first]])
+    a = blk.arrays
+    fast = a.shape_b, a.parallelepiped, a.axis_aligned
+    a.shape_b = wp.array(grad.astype(np.float32), dtype=wp.vec3, device=model.device)
+    a.parallelepiped = a.axis_aligned = False
     try:
         return internal_force(model, u, v)
     finally:
-        blk.device_arrays["shape_b"], blk.parallelepiped, blk.axis_aligned = fast
+        a.shape_b, a.parallelepiped, a.axis_aligned = fast
 
 
 @pytest.mark.parametrize("sheared", [True, False], ids=["sheared", "axis-aligned"])
@@ -237,7 +239,8 @@ def test_hex8r_parallelepiped_path_matches_general_and_stiffness(material, hourg
         b.set_bulk_viscosity(0.06)
     model = b.finalize("cpu")
     blk = model.blocks[0]
-    assert blk.parallelepiped and blk.axis_aligned == (not sheared) and np.unique(blk.elem_shape).size == 12
+    assert blk.arrays.parallelepiped and blk.arrays.axis_aligned == (not sheared)
+    assert np.unique(blk.elem_shape).size == 12
     rng = np.random.default_rng(7)
     u = 1e-5 * rng.normal(size=pts.shape) + 1e-3  # a translation on top: the moments must cancel it
     v = 1e-1 * rng.normal(size=pts.shape)
@@ -249,7 +252,7 @@ def test_hex8r_parallelepiped_path_matches_general_and_stiffness(material, hourg
         assert np.abs(fd - fd_ref).max() < FORCE_RTOL * np.abs(fd_ref).max()
     # K_e u assembled in float64 (stiffness-form hourglass only: the viscous form is not in K_e)
     if hourglass == "stiffness":
-        K = el.element_stiffness("hex8r", pts[conn], blk.D)
+        K = hex8r.element_stiffness(pts[conn], blk.D)
         f_K = np.zeros_like(pts)
         np.add.at(f_K, conn, np.einsum("nij,nj->ni", K, (u - 1e-3)[conn].reshape(len(conn), 24)).reshape(-1, 8, 3))
         assert np.abs(f - f_K).max() < FORCE_RTOL * np.abs(f_K).max()
@@ -259,9 +262,10 @@ def test_hex8r_parallelepiped_detection():
     """Graded, sheared, rotated boxes take the butterfly path; a distorted mesh does not."""
     pts, conn = graded_parallelepiped_mesh()
     blk = build("hex8r", pts, conn).blocks[0]
-    assert blk.parallelepiped and not blk.axis_aligned
+    assert blk.arrays.parallelepiped and not blk.arrays.axis_aligned
     blk = build("hex8r", *graded_parallelepiped_mesh(sheared=False)).blocks[0]
-    assert blk.parallelepiped and blk.axis_aligned
+    assert blk.arrays.parallelepiped and blk.arrays.axis_aligned
     pts, conn = distorted_cube_mesh()
-    assert not build("hex8r", pts, conn).blocks[0].parallelepiped
-    assert not build("hex8", *graded_parallelepiped_mesh()).blocks[0].parallelepiped  # hex8r only
+    assert not build("hex8r", pts, conn).blocks[0].arrays.parallelepiped
+    hex8_arrays = build("hex8", *graded_parallelepiped_mesh()).blocks[0].arrays
+    assert not getattr(hex8_arrays, "parallelepiped", False)  # hex8r only

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from warpcrack import Isotropic
-from warpcrack import elements as el
+from warpcrack.elements import hexahedron, tet4
 from warpcrack.mesh import Layer, Mesh, MeshError, box_mesh, read_mesh, write_mesh
 
 LENGTH, WIDTH = 0.1, 0.02  # [m]
@@ -25,8 +25,8 @@ def element_volumes(mesh: Mesh) -> np.ndarray:
     """Element volumes [m³]; raises ElementError on a non-positive Jacobian."""
     X = mesh.points[mesh.cells]
     if mesh.cell_type == "hexahedron":
-        return el.hex8_volume_and_mean_gradient(X)[0]
-    return el.tet4_geometry(X)[0]
+        return hexahedron.volume_and_mean_gradient(X)[0]
+    return tet4.geometry(X)[0]
 
 
 @pytest.fixture(scope="module", params=["hexahedron", "tetra"])

@@ -4,12 +4,13 @@ The public API: build a model with ``ModelBuilder`` (or a mesh generator in ``wa
 ``Simulation``; see README.md. ``import warpcrack`` does not import gmsh or pyvista.
 """
 
+from .builder import ModelBuilder
 from .contact import ContactError, ContactSettings
 from .crack import Crack, FaceRegion, NodeSetRegion, PlaneRegion, split_crack
 from .elements import ELEMENT_TYPES, ElementError
-from .loads import Constant, HalfSine, LoadError, SmoothStep, Step, Tabular, Triangle
+from .loads import Constant, Control, HalfSine, LoadError, SmoothStep, Step, Tabular, Triangle
 from .materials import Isotropic, MaterialError, Orthotropic, orientation_matrix
-from .model import Control, Model, ModelBuilder, ModelError, State
+from .model import Model, ModelError, State
 from .solver import DivergenceError, ExplicitSolver, RunResult, Simulation, TimeStepError
 
 __version__ = "0.1.0"

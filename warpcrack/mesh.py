@@ -48,8 +48,8 @@ import os
 
 import numpy as np
 
+from .builder import ModelBuilder
 from .elements import ELEMENT_TYPES
-from .model import ModelBuilder
 
 __all__ = ["Layer", "Mesh", "MeshError", "box_mesh", "write_mesh", "read_mesh", "from_meshio"]
 

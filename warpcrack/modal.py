@@ -24,10 +24,10 @@ def assemble_stiffness(model) -> sp.csr_matrix:
     """Global stiffness K [N/m], shape (3n, 3n), dof = 3 * node + component."""
     rows, cols, vals = [], [], []
     for b in model.blocks:
-        if b.kind == "hex8r" and b.hourglass == "viscous":
-            warnings.warn(f"block '{b.name}': hex8r with viscous hourglass control has no hourglass stiffness; "
-                          "its 12 hourglass modes per element appear as zero-frequency modes.", stacklevel=2)
-        k = b.type.node_count
+        note = b.formulation.modal_warning(b)
+        if note:
+            warnings.warn(f"block '{b.name}': {note}", stacklevel=2)
+        k = b.formulation.node_count
         dofs = (3 * b.connectivity[:, :, None] + np.arange(3)).reshape(-1, 3 * k)
         Ke = b.shape_K[b.elem_shape]
         rows.append(np.repeat(dofs, 3 * k, axis=1).ravel())

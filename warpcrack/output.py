@@ -314,7 +314,7 @@ class FieldWriter:
         self.cells = []
         self.block_ids = []
         for k, b in enumerate(model.blocks):
-            self.cells.append((b.type.meshio_cell, b.connectivity))
+            self.cells.append((b.formulation.meshio_cell, b.connectivity))
             self.block_ids.append(np.full(b.element_count, k, dtype=np.int32))
         if keep_before is not None and os.path.isfile(self.pvd):
             # restart: keep the frames before the checkpoint, drop (and later rewrite) the ones after it

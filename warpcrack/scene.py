@@ -38,6 +38,7 @@ import math
 import os
 import re
 
+from .elements import ELEMENT_TYPES
 
 __all__ = ["SceneError", "Scene", "load_scene", "parse_scene"]
 
@@ -73,7 +74,7 @@ def _poisson(v):
     return None if -1 < v < 0.5 else "must be in (−1, 0.5)"
 
 
-ELEMENTS = ("hex8i", "hex8r", "hex8", "hex8_bbar", "tet4")
+ELEMENTS = tuple(ELEMENT_TYPES)
 AMPLITUDES = ("half_sine", "triangle", "step", "smooth_step", "tabular", "constant")
 
 SCHEMA = {
@@ -482,7 +483,8 @@ def build_scene(scene: Scene, device: str | None = None, contact: str | None = N
             except MeshError as exc:
                 raise scene.error(["mesh", "crack"], str(exc)) from None
     el = d.get("element", {})
-    kwargs = {k: el[k] for k in ("hourglass", "hourglass_kappa") if k in el and element == "hex8r"}
+    hourglass = ELEMENT_TYPES[element].hourglass_control
+    kwargs = {k: el[k] for k in ("hourglass", "hourglass_kappa") if k in el and hourglass}
     try:
         builder = mesh.to_builder(element=element, materials=materials, **kwargs)
     except MeshError as exc:

@@ -19,11 +19,9 @@ import time
 import numpy as np
 import warp as wp
 
-from .kernels.hex8r import eval_hex8r_internal_force_kernel
 from .kernels.integrate import (CONTACT_KINEMATIC, CONTACT_NONE, CONTACT_PENALTY, advance_clock,
                                 integrate_central_difference_kernel, integrate_free_nodes_kernel,
                                 prepare_special_nodes_kernel)
-from .kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .model import Model, State
 from .output import (ContactRecorder, CrackPointRecorder, EnergyRecorder, FieldWriter, HistoryRecorder,
                      energy_record, truncate_csv)
@@ -69,29 +67,11 @@ class ExplicitSolver:
         self._graphs = {}  # steps → captured graph of that many plain steps
 
     def _element_launches(self, energy: bool) -> list:
+        """One recorded launch per block: f_int(u_n) and the damping force, whatever the block's element (the
+        formulation's launcher); with ``energy`` also the element energies the kernels own."""
         m, s = self.model, self.state
-        cmds = []
-        for b in m.blocks:
-            d = b.device_arrays
-            beta_on = m.beta > 0.0
-            bulk_on = m.bulk_viscosity > 0.0
-            if b.kind == "hex8r":
-                kernel = eval_hex8r_internal_force_kernel(
-                    orthotropic=not b.material.isotropic, viscous_hourglass=b.hourglass == "viscous",
-                    beta_damping=beta_on, bulk_viscosity=bulk_on, energy=energy, parallelepiped=b.parallelepiped,
-                    axis_aligned=b.axis_aligned)
-                inputs = [d["elem_nodes"], d["elem_shape"], d["shape_b"], d["shape_gamma"], d["shape_volume"],
-                          d["shape_hourglass"], d["shape_lame"], d["shape_D"], d["shape_bulk"], float(m.beta),
-                          s.u, s.v_half]
-                outputs = [s.f_int, s.f_damp, s.energy]
-            else:
-                kernel = eval_stored_stiffness_force_kernel(b.type.node_count, beta_on, bulk_on)
-                inputs = [d["elem_nodes"], d["elem_shape"], d["shape_K"], d["shape_b"], d["shape_bulk"],
-                          float(m.beta), s.u, s.v_half]
-                outputs = [s.f_int, s.f_damp]
-            cmds.append(wp.launch(kernel, dim=b.element_count, inputs=inputs, outputs=outputs, device=m.device,
-                                  record_cmd=True))
-        return cmds
+        return [b.formulation.eval_internal_force(m, b, s, s.f_int, s.f_damp, s.energy if energy else None)
+                for b in m.blocks]
 
     def _record(self, energy: bool) -> tuple[list, list]:
         """(element-force launches, nodal-update launches) of one increment.

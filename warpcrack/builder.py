@@ -1,0 +1,482 @@
+"""``ModelBuilder``: nodes, elements, sets, boundary conditions, loads and contacts as numpy data, and ``finalize``,
+the one upload point (DESIGN §2.2), as a sequence of named steps: validate the input, prepare the element blocks,
+assemble the boundary conditions, the initial velocity and the loads, run the mesh diagnostics, upload.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+
+import numpy as np
+import warp as wp
+
+from . import validation
+from .elements import ELEMENT_TYPES, element_type
+from .loads import Amplitude, Constant, LoadError, build_control
+from .materials import Isotropic, MaterialError, Orthotropic, max_wave_speed, rotate_stiffness
+from .model import ElementBlock, Model
+from .validation import _LISTED, ModelError, _xyz, dof_mask, is_real, resolve_nodes, vector3
+
+__all__ = ["ModelBuilder"]
+
+log = logging.getLogger(__name__)
+
+_SHAPE_TOLERANCE = 1e-7  # relative to an element's size: elements closer than this share one stored shape
+
+
+def material_stiffness(block: ElementBlock) -> tuple[np.ndarray, float]:
+    """The block's D in global axes [Pa] (orthotropic: rotated by the block's orientation) and its largest wave
+    speed c_d [m/s]."""
+    mat = block.material
+    D = mat.stiffness_matrix()
+    if isinstance(mat, Orthotropic):
+        D = rotate_stiffness(D, block.orientation if block.orientation is not None else np.eye(3))
+        return D, max_wave_speed(D, mat.rho)
+    return D, mat.dilatational_wave_speed()
+
+
+def distinct_shapes(X: np.ndarray):
+    """Group elements X (n, k, 3) whose node coordinates are equal up to a translation; returns (first index of
+    each shape, shape of each element)."""
+    rel = X - X[:, :1, :]
+    size = np.abs(rel).max(axis=(1, 2))
+    scale = max(float(size.max()), 1e-300)
+    key = np.round(rel.reshape(X.shape[0], -1) / (scale * _SHAPE_TOLERANCE)).astype(np.int64)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return first, inverse.ravel()
+
+
+class ModelBuilder:
+    """Collects nodes, elements, sets, boundary conditions and loads as numpy data; ``finalize`` uploads them.
+
+    Example::
+
+        b = ModelBuilder()
+        b.add_nodes(points)
+        b.add_elements("hex8i", hexes, Isotropic(210e9, 0.3, 7850))
+        b.add_node_set("clamp", clamp_ids)
+        b.fix("clamp")
+        b.add_nodal_load("tip", total_force=(0, 0, -100.0), amplitude=HalfSine(50e-6))
+        model = b.finalize("cpu")
+    """
+
+    def __init__(self):
+        self._coords: list[np.ndarray] = []
+        self.blocks: list[ElementBlock] = []
+        self.node_sets: dict[str, np.ndarray] = {}
+        self.element_sets: dict[str, np.ndarray] = {}
+        self._bcs: list[tuple[np.ndarray, int, np.ndarray, Amplitude | None, str]] = []
+        self._loads: list[tuple[object, np.ndarray | None, np.ndarray | None, Amplitude | None, str]] = []
+        self._v0: list[tuple[object, np.ndarray]] = []
+        self.contacts: list = []
+        self._twins: list[np.ndarray] = []
+        self.gravity = np.zeros(3)
+        self.alpha = 0.0
+        self.beta = 0.0
+        self.bulk_viscosity = 0.0
+
+    # --- geometry -----------------------------------------------------------------------------------------
+    @property
+    def node_count(self) -> int:
+        return sum(c.shape[0] for c in self._coords)
+
+    def add_nodes(self, coords) -> np.ndarray:
+        """Append nodes [m], shape (n, 3); returns their global ids."""
+        try:
+            x = np.asarray(coords, dtype=float)
+        except (TypeError, ValueError):
+            raise ModelError("add_nodes: coordinates must be an (n, 3) array of numbers [m]; the given "
+                             f"{type(coords).__name__} could not be read as one.") from None
+        if x.ndim != 2 or x.shape[1] != 3:
+            raise ModelError(f"add_nodes: coordinates must have shape (n, 3), one row (x, y, z) per node [m], got "
+                             f"{x.shape}.")
+        bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
+        if bad.size:
+            raise ModelError(f"add_nodes: node(s) {(bad + self.node_count)[:8].tolist()} have NaN/Inf coordinates "
+                             f"(first: {x[bad[0]].tolist()}); give finite x, y, z [m] for every node.")
+        first = self.node_count
+        self._coords.append(x)
+        return np.arange(first, first + x.shape[0])
+
+    def add_elements(self, kind: str, connectivity, material, *, name: str | None = None, orientation=None,
+                     hourglass: str = "stiffness", hourglass_kappa: float | None = None) -> np.ndarray:
+        """Append a block of elements of one type and material; returns their global element ids.
+
+        Args:
+            kind: A name in ``warpcrack.elements.ELEMENT_TYPES``: ``hex8r``, ``hex8``, ``hex8_bbar``, ``hex8i``,
+                ``tet4``.
+            connectivity: Global node ids in VTK order, shape (n, 8) or (n, 4).
+            material: ``Isotropic`` or ``Orthotropic``.
+            name: Block name (also an element set); defaults to ``block<k>``.
+            orientation: Material axes (3×3, columns = axes 1, 2, 3 in global coordinates), orthotropic only.
+            hourglass: Hourglass form (hex8r), ``"stiffness"`` (default) or ``"viscous"``.
+            hourglass_kappa: Hourglass coefficient (hex8r; default 0.05 stiffness, 0.1 viscous).
+        """
+        etype = element_type(kind)
+        name = name or f"block{len(self.blocks)}"
+        try:
+            conn = np.asarray(connectivity)
+        except (TypeError, ValueError):
+            conn = np.asarray(None)
+        if conn.ndim != 2 or conn.shape[1] != etype.node_count:
+            raise ModelError(f"element block '{name}': {kind} connectivity must have shape (n, {etype.node_count}), "
+                             f"one row of {etype.node_count} node ids per element, got {conn.shape}.")
+        if conn.shape[0] == 0:
+            raise ModelError(f"element block '{name}': the connectivity holds no elements; give at least one or "
+                             "leave the block out.")
+        if not np.issubdtype(conn.dtype, np.integer):
+            if conn.dtype == bool or not np.issubdtype(conn.dtype, np.number):
+                kind_of = "strings" if conn.dtype.kind in "USO" else f"{conn.dtype} values"
+                raise ModelError(f"element block '{name}': connectivity must hold integer node ids, got {kind_of} "
+                                 f"such as {conn[0].tolist()!r}; give an int array.")
+            with np.errstate(invalid="ignore"):
+                bad = np.flatnonzero(~(np.isfinite(conn) & (conn == np.round(conn))).all(axis=1))
+            if bad.size:
+                first_id = sum(b.element_count for b in self.blocks)
+                raise ModelError(f"element block '{name}': connectivity must hold integer node ids, but element(s) "
+                                 f"{(bad + first_id)[:_LISTED].tolist()} hold {conn[bad[0]].tolist()}; give node ids "
+                                 "as integers (an int array).")
+        conn = conn.astype(np.int64)
+        if not isinstance(material, (Isotropic, Orthotropic)):
+            hint = (f" (for a library material use warpcrack.materials.material({material!r}))"
+                    if isinstance(material, str) else "")
+            got = "None" if material is None else type(material).__name__
+            raise MaterialError(f"element block '{name}': material must be Isotropic or Orthotropic, got "
+                                f"{got}{hint}; every element needs a material.")
+        if hourglass not in ("stiffness", "viscous"):
+            raise ModelError(f"element block '{name}': hourglass = {hourglass!r}; use 'stiffness' or 'viscous'.")
+        hourglass_kappa_given = hourglass_kappa is not None
+        if hourglass_kappa is None:
+            hourglass_kappa = 0.05 if hourglass == "stiffness" else 0.1
+        if not (is_real(hourglass_kappa) and np.isfinite(hourglass_kappa) and hourglass_kappa >= 0):
+            raise ModelError(f"element block '{name}': hourglass_kappa = {hourglass_kappa!r} must be a finite number "
+                             "≥ 0 (0.05 by default for the stiffness form, 0.1 for the viscous form).")
+        if orientation is not None:
+            try:
+                R = np.asarray(orientation, dtype=float)
+            except (TypeError, ValueError):
+                R = np.full(1, np.nan)
+            if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+                raise MaterialError(f"element block '{name}': orientation must be a finite 3×3 rotation matrix "
+                                    f"(columns = material axes 1, 2, 3), got {np.asarray(orientation).tolist()!r}; "
+                                    "build one with materials.orientation_matrix(axis1, axis2).")
+            error, det = float(np.abs(R.T @ R - np.eye(3)).max()), float(np.linalg.det(R))
+            if error > 1e-6 or det <= 0:
+                raise MaterialError(f"element block '{name}': orientation is not a rotation (|RᵀR − I| = "
+                                    f"{error:.3g}, det R = {det:.6g}; a rotation has orthonormal columns and det +1, "
+                                    "a mirror has det −1); build one with materials.orientation_matrix(axis1, "
+                                    "axis2).")
+            orientation = R
+            if isinstance(material, Isotropic):
+                warnings.warn(f"element block '{name}': an orientation has no effect on the isotropic material "
+                              f"'{material.name}'; it is ignored. Leave it out, or give the block its orthotropic "
+                              "material.", stacklevel=2)
+        if not etype.hourglass_control and (hourglass != "stiffness" or hourglass_kappa_given):
+            with_hourglass = " and ".join(k for k, f in ELEMENT_TYPES.items() if f.hourglass_control)
+            warnings.warn(f"element block '{name}': hourglass control applies to {with_hourglass} only; hourglass = "
+                          f"{hourglass!r}, hourglass_kappa = {hourglass_kappa!r} are ignored for {etype.name}.",
+                          stacklevel=2)
+        first = sum(b.element_count for b in self.blocks)
+        block = ElementBlock(name, etype.name, conn, material, orientation, hourglass, float(hourglass_kappa), first)
+        self.blocks.append(block)
+        ids = np.arange(first, first + conn.shape[0])
+        self.element_sets[name] = ids
+        return ids
+
+    def add_node_set(self, name: str, node_ids) -> None:
+        """Name a set of nodes (e.g. ``clamp``, ``tip``)."""
+        if not isinstance(name, str) or not name:
+            raise ModelError(f"add_node_set: name = {name!r}; give the set a non-empty string name.")
+        self.node_sets[name] = validation.node_ids(node_ids, f"node set '{name}'")
+
+    def add_node_twins(self, pairs) -> None:
+        """Declare node pairs that lie at the same place on purpose (the two sides of a crack), shape (t, 2).
+
+        ``finalize`` warns about coincident nodes that are neither declared here nor twins of a crack given to
+        ``add_crack_contact``: they are usually an unmerged mesh. ``Mesh.to_builder`` declares the twins of
+        ``split_crack`` by itself.
+        """
+        ids = np.asarray(pairs)
+        if ids.size == 0:
+            return
+        if ids.ndim != 2 or ids.shape[1] != 2 or not np.issubdtype(ids.dtype, np.integer):
+            raise ModelError(f"add_node_twins: give integer (node, twin) pairs of shape (t, 2), got {ids.shape} of "
+                             f"{ids.dtype}.")
+        self._twins.append(ids.astype(np.int64))
+
+    # --- boundary conditions and loads --------------------------------------------------------------------
+    def fix(self, nodes, dofs: str = "xyz") -> None:
+        """Clamp dofs of a node set or id list (zero velocity and displacement)."""
+        self._prescribe(nodes, (0.0, 0.0, 0.0), dofs, None, f"fix on {nodes!r}" if isinstance(nodes, str) else "fix")
+
+    def prescribe_velocity(self, nodes, velocity, dofs: str = "xyz", amplitude: Amplitude | None = None) -> None:
+        """Prescribe v(t) = amplitude(t) · velocity [m/s] on the given dofs."""
+        where = f"prescribed velocity on {nodes!r}" if isinstance(nodes, str) else "prescribed velocity"
+        self._prescribe(nodes, velocity, dofs, amplitude, where)
+
+    def _prescribe(self, nodes, velocity, dofs, amplitude, where: str) -> None:
+        vel = vector3(velocity, where, "velocity", "[m/s]")
+        if amplitude is not None and not isinstance(amplitude, Amplitude):
+            raise LoadError(f"{where}: amplitude must be an Amplitude (HalfSine, Step, Tabular, ...), got "
+                            f"{amplitude!r}.")
+        self._bcs.append((nodes, dof_mask(dofs, where), vel, amplitude, where))
+
+    def add_nodal_load(self, nodes, force=None, *, total_force=None, amplitude: Amplitude | None = None) -> None:
+        """Apply f(t) = amplitude(t) · F on nodes.
+
+        Args:
+            nodes: Node set name or ids.
+            force: Force per node [N], shape (3,) for all nodes or (n, 3).
+            total_force: Resultant [N], shape (3,), split over the nodes in proportion to their lumped mass
+                (equal to tributary area for a face of uniform elements).
+            amplitude: Amplitude curve (default constant 1).
+        """
+        where = f"nodal load on {nodes!r}" if isinstance(nodes, str) else "nodal load"
+        if (force is None) == (total_force is None):
+            raise LoadError(f"{where}: give exactly one of force= (per node) or total_force= (resultant).")
+        key = "force" if force is not None else "total_force"
+        try:
+            value = np.asarray(force if force is not None else total_force, dtype=float)
+        except (TypeError, ValueError):
+            raise LoadError(f"{where}: {key} = {force if force is not None else total_force!r} is not numbers; give "
+                            "(Fx, Fy, Fz) [N].") from None
+        if not np.all(np.isfinite(value)):
+            raise LoadError(f"{where}: {key} {value.tolist()!r} is not finite; give real components in N.")
+        if total_force is not None and value.shape != (3,):
+            raise LoadError(f"{where}: total_force must have 3 components (Fx, Fy, Fz) [N], got shape {value.shape}; "
+                            "for one force per node use force= with shape (n, 3).")
+        if force is not None and value.shape != (3,) and (value.ndim != 2 or value.shape[1] != 3):
+            raise LoadError(f"{where}: force must have shape (3,) (the same on every node) or (n, 3) (one row per "
+                            f"node) [N], got {value.shape}.")
+        if amplitude is not None and not isinstance(amplitude, Amplitude):
+            raise LoadError(f"{where}: amplitude must be an Amplitude (HalfSine, Step, ...), got {amplitude!r}.")
+        self._loads.append((nodes, value if force is not None else None, value if total_force is not None else None,
+                            amplitude, where))
+
+    def set_initial_velocity(self, velocity, nodes=None) -> None:
+        """Initial velocity v_0 [m/s]: one vector (3,) or one per node (n, 3), for all nodes or a node set."""
+        try:
+            vel = np.asarray(velocity, dtype=float)
+        except (TypeError, ValueError):
+            raise LoadError(f"initial velocity {velocity!r} is not numbers; give (vx, vy, vz) [m/s].") from None
+        if vel.shape != (3,) and (vel.ndim != 2 or vel.shape[1] != 3):
+            raise LoadError(f"initial velocity must have shape (3,) or (n, 3), got {vel.shape}.")
+        if not np.all(np.isfinite(vel)):
+            raise LoadError(f"initial velocity{f' on {nodes!r}' if isinstance(nodes, str) else ''} is not finite "
+                            f"(NaN/Inf{f', e.g. {vel.tolist()}' if vel.size == 3 else ''}); give real components "
+                            "[m/s].")
+        self._v0.append((nodes, vel))
+
+    def set_gravity(self, g) -> None:
+        """Gravitational acceleration [m/s²], e.g. (0, 0, −9.81)."""
+        self.gravity = vector3(g, "gravity", "acceleration", "[m/s²]")
+
+    def set_rayleigh_damping(self, alpha: float = 0.0, beta: float = 0.0) -> None:
+        """Rayleigh damping C = αM + βK (α [1/s], β [s]), DESIGN §1.6."""
+        for key, val in (("alpha", alpha), ("beta", beta)):
+            if not (is_real(val) and np.isfinite(val) and val >= 0):
+                raise ModelError(f"Rayleigh damping {key} = {val!r} must be a finite number ≥ 0 (α [1/s], β [s]); "
+                                 "negative damping feeds energy in and the run blows up. Use 0 for none.")
+        self.alpha, self.beta = float(alpha), float(beta)
+
+    def set_bulk_viscosity(self, b1: float) -> None:
+        """Linear bulk viscosity p = b1 ρ c_d L_e ε̇_vol (ABAQUS/Explicit's b1; 0.06 there by default)."""
+        if not (is_real(b1) and np.isfinite(b1) and b1 >= 0):
+            raise ModelError(f"bulk viscosity b1 = {b1!r} must be a finite number ≥ 0 (ABAQUS/Explicit uses "
+                             "0.06); use 0 for none.")
+        self.bulk_viscosity = float(b1)
+
+    # --- contact ---------------------------------------------------------------------------------------------
+    def add_crack_contact(self, crack, **settings) -> None:
+        """Contact between the faces of a crack made by ``warpcrack.crack.split_crack`` (DESIGN §1.8).
+
+        Keyword arguments are ``warpcrack.contact.ContactSettings`` fields: method ('kinematic' | 'penalty'), mu,
+        weighting ('balanced' | 'master_slave'), penalty [N/m], skin [m], tolerance, max_iterations, ...
+        """
+        from .contact import ContactSettings, CrackContactDefinition
+
+        for key in ("plus_faces", "minus_faces", "plus_nodes", "minus_nodes", "front_nodes"):
+            if not hasattr(crack, key):
+                raise ModelError(f"add_crack_contact: {crack!r} is not a Crack (from warpcrack.crack.split_crack).")
+        self.contacts.append(CrackContactDefinition(crack, ContactSettings(**settings)))
+
+    def add_rigid_plane(self, nodes, point, normal, name: str = "plane", **settings) -> None:
+        """Contact of the slave ``nodes`` against a fixed rigid plane (outward normal toward the nodes)."""
+        from .contact import ContactSettings, RigidPlaneDefinition
+
+        p = vector3(point, f"rigid plane '{name}'", "point", "[m]", error=ModelError)
+        n = vector3(normal, f"rigid plane '{name}'", "normal", "", error=ModelError)
+        if not np.linalg.norm(n) > 0:
+            raise ModelError(f"rigid plane '{name}': point {point!r} and normal {normal!r} must be finite, the normal "
+                             "non-zero.")
+        self.contacts.append(RigidPlaneDefinition(nodes, p, n / np.linalg.norm(n), ContactSettings(**settings),
+                                                  name))
+
+    # --- finalize ------------------------------------------------------------------------------------------
+    def finalize(self, device: str = "cpu") -> Model:
+        """Validate, compute element data and upload everything to ``device`` (the one upload point)."""
+        coords = self._checked_coords()
+        twins = validation.check_crack_nodes(self.contacts, self._twins, coords.shape[0])
+        model = self._new_model(device, coords)
+        shape_data = self._prepare_blocks(model)
+        validation.penalty_time_step(model, model.mass_host)
+        validation.warn_coincident_nodes(model, twins)
+        validation._warn_crack_overclosure(model)
+        amplitudes: list[Amplitude] = []
+        bc_amp = self._boundary_conditions(model, amplitudes)
+        self._initial_velocity(model, bc_amp, amplitudes)
+        entries, loads = self._nodal_loads(model, amplitudes)
+        validation.warn_rigid_drift(model.bc_mask_host, loads, self.gravity, self.contacts)
+        with wp.ScopedDevice(model.device):
+            self._upload(model, shape_data, bc_amp)
+            model.control = build_control(model.node_count, *entries, amplitudes, loads)
+        log.info("model: %d nodes, %d elements, stable Δt %.4g s (%s)", model.node_count, model.element_count,
+                 model.stable_dt, model.describe_element(model.critical_element))
+        return model
+
+    def _checked_coords(self) -> np.ndarray:
+        """All node coordinates, after checking that nodes, elements and sets fit together."""
+        if not self._coords:
+            raise ModelError("finalize: the model has no nodes; call add_nodes first.")
+        if not self.blocks:
+            raise ModelError("finalize: the model has no elements; call add_elements first.")
+        coords = np.concatenate(self._coords)
+        validation.check_connectivity(self.blocks, coords)
+        validation.check_node_sets(self.node_sets, coords.shape[0])
+        return coords
+
+    def _new_model(self, device, coords: np.ndarray) -> Model:
+        model = Model()
+        model.device = wp.get_device(device)
+        model.coords = coords
+        model.node_count = coords.shape[0]
+        model.element_count = sum(b.element_count for b in self.blocks)
+        model.blocks = self.blocks
+        model.node_sets = dict(self.node_sets)
+        model.element_sets = dict(self.element_sets)
+        model.alpha, model.beta, model.bulk_viscosity = self.alpha, self.beta, self.bulk_viscosity
+        model.gravity = self.gravity.copy()
+        model.contacts = list(self.contacts)
+        return model
+
+    def _prepare_blocks(self, model: Model) -> list:
+        """Per block and distinct shape: material, geometry check, K_e, lumped mass and stable step (host); sets the
+        nodal mass and the stable step of the model. Returns what each formulation's ``upload`` needs."""
+        mass = np.zeros(model.node_count)
+        dt_elem = np.full(model.element_count, np.inf)
+        shape_data = []
+        for b in self.blocks:
+            b.D, c_d = material_stiffness(b)
+            X = model.coords[b.connectivity]
+            ids = np.arange(b.first_element, b.first_element + b.element_count)
+            first, inverse = distinct_shapes(X)
+            Xs = X[first]
+            validation.check_element_geometry(b, Xs, inverse, model)
+            b.elem_shape = inverse.astype(np.int32)
+            m_shape, b.shape_K, b.shape_dt, data = b.formulation.prepare(
+                b, Xs, c_d, model, f"element block '{b.name}' ({b.kind})", ids[first])
+            shape_data.append(data)
+            np.add.at(mass, b.connectivity.ravel(), m_shape[inverse].ravel())
+            dt_elem[b.first_element:b.first_element + b.element_count] = b.shape_dt[inverse]
+        model.mass_host = mass
+        model.element_dt = dt_elem
+        model.critical_element = int(np.argmin(dt_elem))
+        model.stable_dt = float(dt_elem[model.critical_element])
+        model.stable_dt_elements = model.stable_dt
+        return shape_data
+
+    def _boundary_conditions(self, model: Model, amplitudes: list) -> np.ndarray:
+        """Prescribed dofs and velocities (``bc_mask_host``, ``bc_velocity_host``); returns each node's amplitude
+        index (−1: constant), refusing a dof prescribed twice with different values."""
+        n, coords = model.node_count, model.coords
+        mask = np.zeros(n, dtype=np.int32)
+        bc_vel = np.zeros((n, 3))
+        bc_amp = np.full(n, -1, dtype=np.int32)
+        for nodes, m, vel, amp, where in self._bcs:
+            ids = resolve_nodes(nodes, self.node_sets, n, where)
+            k = _amplitude_index(amplitudes, amp)
+            for c in range(3):
+                if not m & (1 << c):
+                    continue
+                prior = ids[(mask[ids] & (1 << c)) != 0]
+                clash = prior[(bc_vel[prior, c] != vel[c]) | (bc_amp[prior] != k)]
+                if clash.size:
+                    raise ModelError(f"{where}: dof {'xyz'[c]} of {clash.size} node(s) (first {clash[:5].tolist()}, "
+                                     f"{_xyz(coords[clash[0]])}) is already prescribed with another value or "
+                                     f"amplitude (v_{'xyz'[c]} = {bc_vel[clash[0], c]:.6g} m/s there) by an earlier "
+                                     "fix()/prescribe_velocity(); a dof takes one prescription. Leave these dofs out "
+                                     "of one of them (dofs=) or split the node sets.")
+                bc_vel[ids, c] = vel[c]
+            conflict = ids[(bc_amp[ids] >= 0) & (bc_amp[ids] != k) & (mask[ids] != 0)]
+            if conflict.size and k != -1:
+                raise ModelError(f"{where}: node(s) {conflict[:5].tolist()} already have a prescribed velocity "
+                                 "with another amplitude; one amplitude per node is supported.")
+            mask[ids] |= m
+            if k >= 0:
+                bc_amp[ids] = k
+        model.bc_mask_host = mask
+        model.bc_velocity_host = bc_vel
+        return bc_amp
+
+    def _initial_velocity(self, model: Model, bc_amp: np.ndarray, amplitudes: list) -> None:
+        """v_0 from set_initial_velocity, with prescribed dofs at their value at t = 0."""
+        n, mask, bc_vel = model.node_count, model.bc_mask_host, model.bc_velocity_host
+        v0 = np.zeros((n, 3))
+        for nodes, vel in self._v0:
+            ids = np.arange(n) if nodes is None else resolve_nodes(nodes, self.node_sets, n, "initial velocity")
+            if vel.ndim == 2 and vel.shape[0] != ids.size:
+                raise LoadError(f"initial velocity has {vel.shape[0]} rows for {ids.size} nodes.")
+            v0[ids] = vel
+        scale0 = np.ones(n)
+        for k, amp in enumerate(amplitudes):
+            scale0[bc_amp == k] = float(amp.evaluate(0.0))
+        for c in range(3):
+            fixed = (mask & (1 << c)) != 0
+            v0[fixed, c] = bc_vel[fixed, c] * scale0[fixed]
+        model.initial_velocity = v0
+
+    def _nodal_loads(self, model: Model, amplitudes: list):
+        """Nodal load entries (node, force, amplitude index) for ``build_control``, and the loads as given."""
+        n, mass = model.node_count, model.mass_host
+        entries_node, entries_force, entries_amp, loads = [], [], [], []
+        for nodes, force, total, amp, where in self._loads:
+            ids = resolve_nodes(nodes, self.node_sets, n, where)
+            if force is not None:
+                F = np.broadcast_to(force, (ids.size, 3)) if force.ndim == 1 else force
+                if F.shape != (ids.size, 3):
+                    raise LoadError(f"{where}: force has shape {force.shape}; give (3,) or ({ids.size}, 3), one "
+                                    f"row per node of the set ({ids.size} nodes).")
+            else:
+                if total.shape != (3,):
+                    raise LoadError(f"{where}: total_force must have 3 components, got shape {total.shape}.")
+                w = mass[ids] / mass[ids].sum()
+                F = w[:, None] * total[None, :]
+            k = _amplitude_index(amplitudes, amp)
+            entries_node.append(ids)
+            entries_force.append(np.asarray(F, dtype=float))
+            entries_amp.append(np.full(ids.size, k, dtype=np.int32))
+            loads.append((ids, np.asarray(F, dtype=float), k))
+        return (entries_node, entries_force, entries_amp), loads
+
+    def _upload(self, model: Model, shape_data: list, bc_amp: np.ndarray) -> None:
+        """Nodal arrays and every block's typed arrays to the current device."""
+        f32 = np.float32
+        model.x0 = wp.array(model.coords.astype(f32), dtype=wp.vec3)
+        model.mass = wp.array(model.mass_host.astype(f32), dtype=wp.float32)
+        model.bc_mask = wp.array(model.bc_mask_host, dtype=wp.int32)
+        model.bc_velocity = wp.array(model.bc_velocity_host.astype(f32), dtype=wp.vec3)
+        model.bc_amplitude = wp.array(bc_amp, dtype=wp.int32)
+        for b, data in zip(self.blocks, shape_data):
+            b.arrays = b.formulation.upload(model, b, data)
+
+
+def _amplitude_index(amplitudes: list, amp) -> int:
+    """Index of ``amp`` in ``amplitudes`` (appended if new); −1 for none or a constant."""
+    if amp is None or isinstance(amp, Constant):
+        return -1
+    for k, a in enumerate(amplitudes):
+        if a == amp:
+            return k
+    amplitudes.append(amp)
+    return len(amplitudes) - 1

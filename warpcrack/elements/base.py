@@ -1,0 +1,162 @@
+"""The element interface: what every formulation gives the builder, the solver, modal analysis and the implicit solver.
+
+A formulation is one file of this package with one ``ElementFormulation`` instance, registered by name in
+``warpcrack.elements``. Nothing outside this package switches on an element's name (DESIGN §1.4): the builder calls
+``prepare`` and ``upload``, the solver calls ``eval_internal_force``, modal analysis and the implicit solver read the
+per-shape stiffness ``ElementBlock.shape_K`` that ``prepare`` returned.
+
+Everything on the host runs once, when a model is built, vectorised over the distinct element shapes of a block.
+DOFs are node-major (dof = 3 * local_node + component); Voigt order (xx, yy, zz, yz, zx, xy) with engineering shear
+strains (see ``warpcrack.materials``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["ElementError", "ElementFormulation", "strain_displacement", "element_max_frequency", "damped_stable_dt",
+           "check_jacobian", "stack_stiffness"]
+
+
+class ElementError(ValueError):
+    """Invalid element geometry (inverted, degenerate) or an unknown element type."""
+
+
+def check_jacobian(detJ: np.ndarray, where: str, element_ids=None) -> None:
+    """Refuse non-positive Jacobian determinants detJ (n,), naming the first elements."""
+    bad = np.flatnonzero(~(detJ > 0.0))
+    if bad.size:
+        ids = bad if element_ids is None else np.asarray(element_ids)[bad]
+        raise ElementError(
+            f"{where}: {bad.size} element(s) have a non-positive Jacobian (inverted, degenerate or with the wrong "
+            f"node order), first ids {ids[:8].tolist()} with det J = {detJ[bad[:3]].tolist()}. Fix the mesh or the "
+            "node order (VTK order: bottom face counter-clockwise seen from the top face)."
+        )
+
+
+def strain_displacement(grad: np.ndarray) -> np.ndarray:
+    """Voigt strain-displacement matrices B from shape gradients (n, k, 3) [1/m] → (n, 6, 3k)."""
+    n, k, _ = grad.shape
+    B = np.zeros((n, 6, 3 * k))
+    gx, gy, gz = grad[..., 0], grad[..., 1], grad[..., 2]
+    B[:, 0, 0::3] = gx
+    B[:, 1, 1::3] = gy
+    B[:, 2, 2::3] = gz
+    B[:, 3, 1::3] = gz
+    B[:, 3, 2::3] = gy
+    B[:, 4, 0::3] = gz
+    B[:, 4, 2::3] = gx
+    B[:, 5, 0::3] = gy
+    B[:, 5, 1::3] = gx
+    return B
+
+
+def stack_stiffness(D: np.ndarray, n: int) -> np.ndarray:
+    """The material stiffness D [Pa] as a stack (n, 6, 6): one D broadcast, or one per element as given."""
+    D = np.asarray(D, dtype=float)
+    return np.broadcast_to(D, (n, 6, 6)) if D.ndim == 2 else D
+
+
+def element_max_frequency(K: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """ω_e,max = √λ_max(M_e⁻¹ K_e) [rad/s] with lumped element mass m (n, k) (DESIGN §1.3)."""
+    s = 1.0 / np.sqrt(np.repeat(m, 3, axis=1))
+    A = K * s[:, :, None] * s[:, None, :]
+    A = 0.5 * (A + np.transpose(A, (0, 2, 1)))
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(A)[:, -1], 0.0))
+
+
+def damped_stable_dt(omega: np.ndarray, alpha: float, beta: float, bulk_viscosity: float) -> np.ndarray:
+    """DESIGN §1.3: Δt_e = (2/ω)(√(1+ξ²) − ξ) [s] with ξ = α/(2ω) + βω/2 + b1."""
+    xi = alpha / (2.0 * omega) + 0.5 * beta * omega + bulk_viscosity
+    return (2.0 / omega) * (np.sqrt(1.0 + xi * xi) - xi)
+
+
+class ElementFormulation:
+    """One element formulation: its reference element, its host-side matrices and its force kernel.
+
+    Subclasses set the class attributes and implement ``geometry``, ``lumped_mass``, ``stiffness``,
+    ``jacobian_determinants``, ``upload`` and ``eval_internal_force``; ``prepare`` and ``max_frequency`` have
+    defaults that fit an element with a stored stiffness.
+
+    Attributes:
+        name: Identifier used in the API and scene files.
+        node_count: Nodes per element.
+        meshio_cell: The meshio / VTK cell type of the element's connectivity.
+        reference_nodes: Reference coordinates of the nodes in VTK order, shape (node_count, 3).
+        reference_length: Edge length of the reference element (hexahedron 2, tetrahedron 1): det J ≈
+            (size / reference_length)³.
+        edges_at_node0: Nodes that share an edge with node 0 (an element size without a gather of all nodes).
+        hourglass_control: Whether the block options ``hourglass`` and ``hourglass_kappa`` apply.
+    """
+
+    name: str
+    node_count: int
+    meshio_cell: str
+    reference_nodes: np.ndarray
+    reference_length: float
+    edges_at_node0: tuple[int, int, int]
+    hourglass_control: bool = False
+
+    def __repr__(self) -> str:
+        return f"<element {self.name}>"
+
+    # --- geometry and matrices (numpy, per distinct shape) ---------------------------------------------------
+    def geometry(self, X: np.ndarray, where: str | None = None, element_ids=None) -> tuple[np.ndarray, np.ndarray]:
+        """Volume V [m³] and mean shape gradient b = (1/V)∫∇N dV [1/m] of elements X (n, k, 3): (n,), (n, k, 3)."""
+        raise NotImplementedError
+
+    def lumped_mass(self, X: np.ndarray, rho, where: str | None = None, element_ids=None) -> np.ndarray:
+        """Row-sum lumped nodal masses m_I = ∫ρ N_I dV [kg], shape (n, k)."""
+        raise NotImplementedError
+
+    def stiffness(self, X: np.ndarray, D, *, where: str | None = None, element_ids=None) -> np.ndarray:
+        """Element stiffness K_e [N/m], shape (n, 3k, 3k), of elements X (n, k, 3) [m] with material D [Pa]."""
+        raise NotImplementedError
+
+    def jacobian_determinants(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(points (p, 3), det J (n, p) [m³]): det J at the points where the element must be valid, centre first."""
+        raise NotImplementedError
+
+    def block_stiffness(self, block, X: np.ndarray, where: str, element_ids) -> np.ndarray:
+        """K_e of a block's shapes X with its options: the operator its force kernel applies."""
+        return self.stiffness(X, block.D, where=where, element_ids=element_ids)
+
+    def max_frequency(self, block, K: np.ndarray, m: np.ndarray, b: np.ndarray, c_d: float) -> np.ndarray:
+        """Highest element frequency ω_e [rad/s] per shape that sets the stable step (default: of M_e⁻¹ K_e)."""
+        return element_max_frequency(K, m)
+
+    def modal_warning(self, block) -> str | None:
+        """Why the block's K_e misses part of the force the explicit solver applies (None: it does not)."""
+        return None
+
+    def has_damping_force(self, block) -> bool:
+        """Whether the force kernel writes a damping force of its own (besides Rayleigh β and bulk viscosity)."""
+        return False
+
+    # --- build time -----------------------------------------------------------------------------------------
+    def prepare(self, block, X: np.ndarray, c_d: float, model, where: str, element_ids):
+        """Element data of a block's distinct shapes X (S, k, 3) [m] with the block's material D set.
+
+        Returns:
+            (lumped masses (S, k) [kg], K_e (S, 3k, 3k) [N/m], stable steps (S,) [s], host data for ``upload``).
+        """
+        m = self.lumped_mass(X, block.material.rho, where, element_ids)
+        K = self.block_stiffness(block, X, where, element_ids)
+        V, b = self.geometry(X, where, element_ids)
+        omega = self.max_frequency(block, K, m, b, c_d)
+        dt = damped_stable_dt(omega, model.alpha, model.beta, model.bulk_viscosity)
+        return m, K, dt, self.shape_data(block, X, V, b, K, c_d)
+
+    def shape_data(self, block, X, V, b, K, c_d):
+        """What ``upload`` needs besides the block (host arrays per shape)."""
+        raise NotImplementedError
+
+    def upload(self, model, block, data):
+        """The block's typed device arrays (on the current device) from ``shape_data``'s result."""
+        raise NotImplementedError
+
+    # --- time loop ------------------------------------------------------------------------------------------
+    def eval_internal_force(self, model, block, state_in, f_int_out, f_damp_out, energy_out=None):
+        """Recorded launch (``wp.Launch``) that adds the block's f_int(u_n) to ``f_int_out`` and its damping force
+        to ``f_damp_out``; with ``energy_out`` also the energy terms the kernel owns (hex8r: hourglass)."""
+        raise NotImplementedError
