@@ -13,6 +13,11 @@ of one 3-stage butterfly (24 vector additions, no multiplications):
     H = [U_ξ U_η U_ζ] B,   q_α = U_α,
 and the nodal forces are the inverse butterfly of the moments (0, Bσ rows, C q_α): 35 % of the flops of the general
 path, with 3 × 3 of shape data instead of 8 × 7.
+
+The three paths (general, parallelepiped, axis-aligned) are one kernel factory whose ``wp.static`` branches call the
+small functions below per concept: displacement gradient and hourglass moments, stress, hourglass force and energy,
+damping stress, force scatter. The new ones are inlined (``inline=True``), so that every path compiles to the float32
+operations, in the order, of a kernel written out in one body.
 """
 
 import functools
@@ -146,7 +151,8 @@ def node_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, p3: wp.vec3, p4: wp.vec3
     """Moments Σ_I s_I p_I of eight node values (VTK order) over the sign patterns of the reference nodes.
 
     Returns the linear moments as the columns of a matrix [U_ξ U_η U_ζ] and the hourglass moments
-    (U_ηζ, U_ζξ, U_ξη, U_ξηζ) in the order of the F&B base vectors Γ_α (``warpcrack.elements.hex8r.HOURGLASS_BASE``).
+    (U_ηζ, U_ζξ, U_ξη, U_ξηζ) in the order of the F&B base vectors Γ_α
+    (``warpcrack.elements.hex8r.HOURGLASS_BASE``).
     The node values enter first as differences (p_1 − p_0, ...), so a translating element cancels exactly.
     """
     # ξ stage on the node pairs that differ in ξ only: (0,1), (3,2), (4,5), (7,6)

@@ -195,8 +195,8 @@ def internal_force(model: Model, u, v=None) -> tuple[np.ndarray, np.ndarray]:
     state.u.assign(np.asarray(u, dtype=np.float32).reshape(-1, 3))
     if v is not None:
         state.v_half.assign(np.asarray(v, dtype=np.float32).reshape(-1, 3))
-    for cmd in ExplicitSolver(model, state)._element_launches(energy=False):
-        cmd.launch()
+    for b in model.blocks:
+        b.formulation.eval_internal_force(model, b, state, state.f_int, state.f_damp).launch()
     return state.f_int.numpy().astype(np.float64), state.f_damp.numpy().astype(np.float64)
 
 
