@@ -12,6 +12,8 @@ strains (see ``warpcrack.materials``).
 
 from __future__ import annotations
 
+import abc
+
 import numpy as np
 
 __all__ = ["ElementError", "ElementFormulation", "strain_displacement", "element_max_frequency", "damped_stable_dt",
@@ -71,12 +73,11 @@ def damped_stable_dt(omega: np.ndarray, alpha: float, beta: float, bulk_viscosit
     return (2.0 / omega) * (np.sqrt(1.0 + xi * xi) - xi)
 
 
-class ElementFormulation:
+class ElementFormulation(abc.ABC):
     """One element formulation: its reference element, its host-side matrices and its force kernel.
 
-    Subclasses set the class attributes and implement ``geometry``, ``lumped_mass``, ``stiffness``,
-    ``jacobian_determinants``, ``upload`` and ``eval_internal_force``; ``prepare`` and ``max_frequency`` have
-    defaults that fit an element with a stored stiffness.
+    Subclasses set the class attributes and implement the abstract methods; ``prepare``, ``block_stiffness`` and
+    ``max_frequency`` have defaults that fit an element applied through its stored stiffness.
 
     Attributes:
         name: Identifier used in the API and scene files.
@@ -101,21 +102,21 @@ class ElementFormulation:
         return f"<element {self.name}>"
 
     # --- geometry and matrices (numpy, per distinct shape) ---------------------------------------------------
+    @abc.abstractmethod
     def geometry(self, X: np.ndarray, where: str | None = None, element_ids=None) -> tuple[np.ndarray, np.ndarray]:
         """Volume V [m³] and mean shape gradient b = (1/V)∫∇N dV [1/m] of elements X (n, k, 3): (n,), (n, k, 3)."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def lumped_mass(self, X: np.ndarray, rho, where: str | None = None, element_ids=None) -> np.ndarray:
         """Row-sum lumped nodal masses m_I = ∫ρ N_I dV [kg], shape (n, k)."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def stiffness(self, X: np.ndarray, D, *, where: str | None = None, element_ids=None) -> np.ndarray:
         """Element stiffness K_e [N/m], shape (n, 3k, 3k), of elements X (n, k, 3) [m] with material D [Pa]."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def jacobian_determinants(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(points (p, 3), det J (n, p) [m³]): det J at the points where the element must be valid, centre first."""
-        raise NotImplementedError
 
     def block_stiffness(self, block, X: np.ndarray, where: str, element_ids) -> np.ndarray:
         """K_e of a block's shapes X with its options: the operator its force kernel applies."""
@@ -147,16 +148,16 @@ class ElementFormulation:
         dt = damped_stable_dt(omega, model.alpha, model.beta, model.bulk_viscosity)
         return m, K, dt, self.shape_data(block, X, V, b, K, c_d)
 
+    @abc.abstractmethod
     def shape_data(self, block, X, V, b, K, c_d):
-        """What ``upload`` needs besides the block (host arrays per shape)."""
-        raise NotImplementedError
+        """What ``upload`` needs besides the block and the model: the formulation's host data per shape."""
 
+    @abc.abstractmethod
     def upload(self, model, block, data):
         """The block's typed device arrays (on the current device) from ``shape_data``'s result."""
-        raise NotImplementedError
 
     # --- time loop ------------------------------------------------------------------------------------------
+    @abc.abstractmethod
     def eval_internal_force(self, model, block, state_in, f_int_out, f_damp_out, energy_out=None):
         """Recorded launch (``wp.Launch``) that adds the block's f_int(u_n) to ``f_int_out`` and its damping force
         to ``f_damp_out``; with ``energy_out`` also the energy terms the kernel owns (hex8r: hourglass)."""
-        raise NotImplementedError

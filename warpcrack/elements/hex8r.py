@@ -18,7 +18,7 @@ from ..materials import Isotropic
 from .base import stack_stiffness, strain_displacement
 from .hexahedron import REFERENCE_NODES, Hexahedron, volume_and_mean_gradient
 
-__all__ = ["Hex8R", "HEX8R", "Hex8RArrays", "HOURGLASS_BASE", "hourglass_vectors", "hourglass_modulus",
+__all__ = ["Hex8R", "HEX8R", "Hex8RShapes", "Hex8RArrays", "HOURGLASS_BASE", "hourglass_vectors", "hourglass_modulus",
            "hourglass_stiffness", "hourglass_viscosity", "element_stiffness", "stable_dt",
            "eval_hex8r_internal_force"]
 
@@ -94,6 +94,24 @@ def stable_dt(b: np.ndarray, c_d) -> np.ndarray:
 
 
 @dataclasses.dataclass
+class Hex8RShapes:
+    """Host data of a hex8r block's S distinct shapes that ``upload`` puts on the device."""
+
+    volume: np.ndarray
+    """Volume V [m³], shape (S,)."""
+    mean_gradient: np.ndarray
+    """Mean gradient b_I [1/m], shape (S, 8, 3)."""
+    hourglass_vectors: np.ndarray
+    """F&B hourglass vectors γ_Iα [-], shape (S, 8, 4)."""
+    hourglass: np.ndarray
+    """Hourglass coefficient C_hg [N/m] (stiffness form) or C_v [kg/s] (viscous form), shape (S,)."""
+    wave_speed: float
+    """Largest wave speed c_d of the material [m/s]."""
+    parallelepiped: bool
+    """Every shape is a parallelepiped (γ = Γ to float32 resolution)."""
+
+
+@dataclasses.dataclass
 class Hex8RArrays:
     """Device arrays of a hex8r block (S distinct shapes), and which kernel path their layout is for."""
 
@@ -163,23 +181,24 @@ class Hex8R(Hexahedron):
     def has_damping_force(self, block):
         return block.hourglass == "viscous"
 
-    def shape_data(self, block, X, V, b, K, c_d):
+    def shape_data(self, block, X, V, b, K, c_d) -> Hex8RShapes:
         gamma = hourglass_vectors(X, b)
         if block.hourglass == "stiffness":
             C_hg = hourglass_stiffness(V, b, block.D, block.hourglass_kappa)
         else:
             C_hg = hourglass_viscosity(V, block.material.rho, c_d, block.hourglass_kappa)
         parallelepiped = bool(np.abs(gamma - HOURGLASS_BASE).max() <= PARALLELEPIPED_TOLERANCE)
-        return {"V": V, "b": b, "gamma": gamma, "C_hg": C_hg, "c_d": c_d, "parallelepiped": parallelepiped}
+        return Hex8RShapes(volume=V, mean_gradient=b, hourglass_vectors=gamma, hourglass=C_hg, wave_speed=c_d,
+                           parallelepiped=parallelepiped)
 
-    def upload(self, model, block, data) -> Hex8RArrays:
+    def upload(self, model, block, data: Hex8RShapes) -> Hex8RArrays:
         f32 = np.float32
-        V = data["V"]
+        V = data.volume
         S = V.size
-        bulk = model.bulk_viscosity * block.material.rho * data["c_d"] * np.cbrt(V)  # b1 ρ c_d L_e [Pa·s]
-        grad = data["b"]
+        bulk = model.bulk_viscosity * block.material.rho * data.wave_speed * np.cbrt(V)  # b1 ρ c_d L_e [Pa·s]
+        grad = data.mean_gradient
         axis_aligned = False
-        if data["parallelepiped"]:
+        if data.parallelepiped:
             # b_I = Bᵀ g_I with B = (1/8) Σ_I g_I ⊗ b_I = J⁻¹/8: three rows per shape instead of eight b_I
             grad = np.einsum("Ik,nIj->nkj", REFERENCE_NODES, grad) / 8.0
             off_diagonal = grad * (1.0 - np.eye(3))
@@ -189,13 +208,13 @@ class Hex8R(Hexahedron):
             elem_nodes=wp.array(block.connectivity.astype(np.int32), dtype=wp.int32),
             elem_shape=wp.array(block.elem_shape, dtype=wp.int32),
             shape_b=wp.array(grad.astype(f32), dtype=wp.vec3),
-            shape_gamma=wp.array(data["gamma"].astype(f32), dtype=wp.vec4),
+            shape_gamma=wp.array(data.hourglass_vectors.astype(f32), dtype=wp.vec4),
             shape_volume=wp.array(V.astype(f32), dtype=wp.float32),
-            shape_hourglass=wp.array(data["C_hg"].astype(f32), dtype=wp.float32),
+            shape_hourglass=wp.array(data.hourglass.astype(f32), dtype=wp.float32),
             shape_lame=wp.array(np.tile(np.asarray(lam_mu, dtype=f32), (S, 1)), dtype=wp.vec2),
             shape_D=wp.array(np.broadcast_to(block.D.astype(f32), (S, 6, 6)).copy(), dtype=mat66),
             shape_bulk=wp.array(bulk.astype(f32), dtype=wp.float32),
-            parallelepiped=data["parallelepiped"],
+            parallelepiped=data.parallelepiped,
             axis_aligned=axis_aligned,
         )
 

@@ -16,7 +16,21 @@ import warp as wp
 from ..kernels.stored_stiffness import eval_stored_stiffness_force_kernel
 from .base import ElementFormulation
 
-__all__ = ["StoredStiffnessArrays", "StoredStiffnessElement", "stiffness_columns", "eval_stored_stiffness_force"]
+__all__ = ["StoredStiffnessShapes", "StoredStiffnessArrays", "StoredStiffnessElement", "stiffness_columns", "eval_stored_stiffness_force"]
+
+
+@dataclasses.dataclass
+class StoredStiffnessShapes:
+    """Host data of a block's S distinct shapes (k nodes per element) that ``upload`` puts on the device."""
+
+    volume: np.ndarray
+    """Volume V [m³], shape (S,)."""
+    mean_gradient: np.ndarray
+    """Mean shape gradient b_I [1/m], shape (S, k, 3)."""
+    stiffness: np.ndarray
+    """K_e [N/m], shape (S, 3k, 3k), float64."""
+    wave_speed: float
+    """Largest wave speed c_d of the material [m/s]."""
 
 
 @dataclasses.dataclass
@@ -57,18 +71,19 @@ def eval_stored_stiffness_force(model, block, state_in, f_int_out, f_damp_out) -
 class StoredStiffnessElement(ElementFormulation):
     """A formulation whose force is K_e u_e: it provides ``stiffness`` and the geometry; the rest is shared."""
 
-    def shape_data(self, block, X, V, b, K, c_d):
-        return {"V": V, "b": b, "K": K, "c_d": c_d}
+    def shape_data(self, block, X, V, b, K, c_d) -> StoredStiffnessShapes:
+        return StoredStiffnessShapes(volume=V, mean_gradient=b, stiffness=K, wave_speed=c_d)
 
-    def upload(self, model, block, data) -> StoredStiffnessArrays:
+    def upload(self, model, block, data: StoredStiffnessShapes) -> StoredStiffnessArrays:
         f32 = np.float32
-        bulk = model.bulk_viscosity * block.material.rho * data["c_d"] * np.cbrt(data["V"])  # b1 ρ c_d L_e [Pa·s]
+        V = data.volume
+        bulk = model.bulk_viscosity * block.material.rho * data.wave_speed * np.cbrt(V)  # b1 ρ c_d L_e [Pa·s]
         return StoredStiffnessArrays(
             elem_nodes=wp.array(block.connectivity.astype(np.int32), dtype=wp.int32),
             elem_shape=wp.array(block.elem_shape, dtype=wp.int32),
-            shape_K=stiffness_columns(data["K"]),
-            shape_b=wp.array(data["b"].astype(f32), dtype=wp.vec3),
-            shape_bulk=wp.array((bulk * data["V"]).astype(f32), dtype=wp.float32),
+            shape_K=stiffness_columns(data.stiffness),
+            shape_b=wp.array(data.mean_gradient.astype(f32), dtype=wp.vec3),
+            shape_bulk=wp.array((bulk * V).astype(f32), dtype=wp.float32),
         )
 
     def eval_internal_force(self, model, block, state_in, f_int_out, f_damp_out, energy_out=None):
