@@ -88,6 +88,41 @@ def mean_gradient_moments(elem_nodes: wp.array2d(dtype=wp.int32), shape_b: wp.ar
 
 
 @wp.func(inline=True)
+def mean_gradient_moments_and_rates(elem_nodes: wp.array2d(dtype=wp.int32), shape_b: wp.array2d(dtype=wp.vec3),
+                                    shape_gamma: wp.array2d(dtype=wp.vec4), e: int, s: int,
+                                    u: wp.array(dtype=wp.vec3), u_ref: wp.vec3, v: wp.array(dtype=wp.vec3)):
+    """``mean_gradient_moments`` of u (relative to u_ref) and of v (H_v = Σ_I v_I ⊗ b_I, r_α = Σ_I γ_Iα v_I) in
+    one pass over the nodes, which reads b_I and γ_Iα once for both."""
+    H = wp.mat33(0.0)
+    q0 = wp.vec3(0.0)
+    q1 = wp.vec3(0.0)
+    q2 = wp.vec3(0.0)
+    q3 = wp.vec3(0.0)
+    Hv = wp.mat33(0.0)
+    r0 = wp.vec3(0.0)
+    r1 = wp.vec3(0.0)
+    r2 = wp.vec3(0.0)
+    r3 = wp.vec3(0.0)
+    for I in range(8):
+        node = elem_nodes[e, I]
+        b_I = shape_b[s, I]
+        g_I = shape_gamma[s, I]
+        u_I = u[node] - u_ref
+        H += wp.outer(u_I, b_I)
+        q0 += g_I[0] * u_I
+        q1 += g_I[1] * u_I
+        q2 += g_I[2] * u_I
+        q3 += g_I[3] * u_I
+        v_I = v[node]
+        Hv += wp.outer(v_I, b_I)
+        r0 += g_I[0] * v_I
+        r1 += g_I[1] * v_I
+        r2 += g_I[2] * v_I
+        r3 += g_I[3] * v_I
+    return H, q0, q1, q2, q3, Hv, r0, r1, r2, r3
+
+
+@wp.func(inline=True)
 def add_mean_gradient_forces(f: wp.array(dtype=wp.vec3), elem_nodes: wp.array2d(dtype=wp.int32),
                              shape_b: wp.array2d(dtype=wp.vec3), shape_gamma: wp.array2d(dtype=wp.vec4), e: int,
                              s: int, sigma: wp.mat33, h0: wp.vec3, h1: wp.vec3, h2: wp.vec3, h3: wp.vec3):
@@ -96,6 +131,21 @@ def add_mean_gradient_forces(f: wp.array(dtype=wp.vec3), elem_nodes: wp.array2d(
         b_I = shape_b[s, I]
         g_I = shape_gamma[s, I]
         wp.atomic_add(f, elem_nodes[e, I], sigma * b_I + g_I[0] * h0 + g_I[1] * h1 + g_I[2] * h2 + g_I[3] * h3)
+
+
+@wp.func(inline=True)
+def add_mean_gradient_forces_and_damping(f: wp.array(dtype=wp.vec3), fd: wp.array(dtype=wp.vec3),
+                                         elem_nodes: wp.array2d(dtype=wp.int32), shape_b: wp.array2d(dtype=wp.vec3),
+                                         shape_gamma: wp.array2d(dtype=wp.vec4), e: int, s: int, sigma: wp.mat33,
+                                         h0: wp.vec3, h1: wp.vec3, h2: wp.vec3, h3: wp.vec3, sigma_d: wp.mat33,
+                                         d0: wp.vec3, d1: wp.vec3, d2: wp.vec3, d3: wp.vec3):
+    """``add_mean_gradient_forces`` for f (σ, h_α) and fd (σ_d, d_α) in one pass over the nodes."""
+    for I in range(8):
+        node = elem_nodes[e, I]
+        b_I = shape_b[s, I]
+        g_I = shape_gamma[s, I]
+        wp.atomic_add(f, node, sigma * b_I + g_I[0] * h0 + g_I[1] * h1 + g_I[2] * h2 + g_I[3] * h3)
+        wp.atomic_add(fd, node, sigma_d * b_I + g_I[0] * d0 + g_I[1] * d1 + g_I[2] * d2 + g_I[3] * d3)
 
 
 @wp.func
@@ -279,12 +329,12 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
                     Hv = axis_aligned_gradient(V, Bd)
                 else:
                     Hv = parallelepiped_gradient(V, B)
+        elif wp.static(need_velocity):
+            H, q0, q1, q2, q3, Hv, r0, r1, r2, r3 = mean_gradient_moments_and_rates(
+                elem_nodes, shape_b, shape_gamma, e, s, u_in, u_in[elem_nodes[e, 0]], v_half_in)
         else:
             H, q0, q1, q2, q3 = mean_gradient_moments(elem_nodes, shape_b, shape_gamma, e, s, u_in,
                                                       u_in[elem_nodes[e, 0]])
-            if wp.static(need_velocity):
-                Hv, r0, r1, r2, r3 = mean_gradient_moments(elem_nodes, shape_b, shape_gamma, e, s, v_half_in,
-                                                           wp.vec3(0.0))
 
         # uniform-strain stress (times V) and stiffness-form hourglass forces C q_α
         vol = shape_volume[s]
@@ -351,10 +401,10 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
                     Pd = parallelepiped_force_moments(sigma_d, B)
                 d0, d1, d2, d3, d4, d5, d6, d7 = node_values(Pd[0], Pd[1], Pd[2], dq0, dq1, dq2, dq3)
                 add_to_nodes(f_damp_out, n0, n1, n2, n3, n4, n5, n6, n7, d0, d1, d2, d3, d4, d5, d6, d7)
+        elif wp.static(need_velocity):
+            add_mean_gradient_forces_and_damping(f_int_out, f_damp_out, elem_nodes, shape_b, shape_gamma, e, s, sigma,
+                                                 hq0, hq1, hq2, hq3, sigma_d, dq0, dq1, dq2, dq3)
         else:
             add_mean_gradient_forces(f_int_out, elem_nodes, shape_b, shape_gamma, e, s, sigma, hq0, hq1, hq2, hq3)
-            if wp.static(need_velocity):
-                add_mean_gradient_forces(f_damp_out, elem_nodes, shape_b, shape_gamma, e, s, sigma_d, dq0, dq1, dq2,
-                                         dq3)
 
     return eval_hex8r_internal_force
