@@ -14,9 +14,9 @@ import warp as wp
 from . import validation
 from .elements import ELEMENT_TYPES, element_type
 from .loads import Amplitude, Constant, LoadError, build_control
-from .materials import Isotropic, MaterialError, Orthotropic, max_wave_speed, rotate_stiffness
+from .materials import Orthotropic, max_wave_speed, rotate_stiffness
 from .model import ElementBlock, Model
-from .validation import _LISTED, ModelError, _xyz, dof_mask, is_real, resolve_nodes, vector3
+from .validation import ModelError, _xyz, dof_mask, is_real, resolve_nodes, vector3
 
 __all__ = ["ModelBuilder"]
 
@@ -115,69 +115,17 @@ class ModelBuilder:
         """
         etype = element_type(kind)
         name = name or f"block{len(self.blocks)}"
-        try:
-            conn = np.asarray(connectivity)
-        except (TypeError, ValueError):
-            conn = np.asarray(None)
-        if conn.ndim != 2 or conn.shape[1] != etype.node_count:
-            raise ModelError(f"element block '{name}': {kind} connectivity must have shape (n, {etype.node_count}), "
-                             f"one row of {etype.node_count} node ids per element, got {conn.shape}.")
-        if conn.shape[0] == 0:
-            raise ModelError(f"element block '{name}': the connectivity holds no elements; give at least one or "
-                             "leave the block out.")
-        if not np.issubdtype(conn.dtype, np.integer):
-            if conn.dtype == bool or not np.issubdtype(conn.dtype, np.number):
-                kind_of = "strings" if conn.dtype.kind in "USO" else f"{conn.dtype} values"
-                raise ModelError(f"element block '{name}': connectivity must hold integer node ids, got {kind_of} "
-                                 f"such as {conn[0].tolist()!r}; give an int array.")
-            with np.errstate(invalid="ignore"):
-                bad = np.flatnonzero(~(np.isfinite(conn) & (conn == np.round(conn))).all(axis=1))
-            if bad.size:
-                first_id = sum(b.element_count for b in self.blocks)
-                raise ModelError(f"element block '{name}': connectivity must hold integer node ids, but element(s) "
-                                 f"{(bad + first_id)[:_LISTED].tolist()} hold {conn[bad[0]].tolist()}; give node ids "
-                                 "as integers (an int array).")
-        conn = conn.astype(np.int64)
-        if not isinstance(material, (Isotropic, Orthotropic)):
-            hint = (f" (for a library material use warpcrack.materials.material({material!r}))"
-                    if isinstance(material, str) else "")
-            got = "None" if material is None else type(material).__name__
-            raise MaterialError(f"element block '{name}': material must be Isotropic or Orthotropic, got "
-                                f"{got}{hint}; every element needs a material.")
-        if hourglass not in ("stiffness", "viscous"):
-            raise ModelError(f"element block '{name}': hourglass = {hourglass!r}; use 'stiffness' or 'viscous'.")
+        first = sum(b.element_count for b in self.blocks)
+        conn = validation.connectivity_array(connectivity, etype, kind, name, first)
+        validation.check_material(material, name)
         hourglass_kappa_given = hourglass_kappa is not None
-        if hourglass_kappa is None:
-            hourglass_kappa = 0.05 if hourglass == "stiffness" else 0.1
-        if not (is_real(hourglass_kappa) and np.isfinite(hourglass_kappa) and hourglass_kappa >= 0):
-            raise ModelError(f"element block '{name}': hourglass_kappa = {hourglass_kappa!r} must be a finite number "
-                             "≥ 0 (0.05 by default for the stiffness form, 0.1 for the viscous form).")
-        if orientation is not None:
-            try:
-                R = np.asarray(orientation, dtype=float)
-            except (TypeError, ValueError):
-                R = np.full(1, np.nan)
-            if R.shape != (3, 3) or not np.all(np.isfinite(R)):
-                raise MaterialError(f"element block '{name}': orientation must be a finite 3×3 rotation matrix "
-                                    f"(columns = material axes 1, 2, 3), got {np.asarray(orientation).tolist()!r}; "
-                                    "build one with materials.orientation_matrix(axis1, axis2).")
-            error, det = float(np.abs(R.T @ R - np.eye(3)).max()), float(np.linalg.det(R))
-            if error > 1e-6 or det <= 0:
-                raise MaterialError(f"element block '{name}': orientation is not a rotation (|RᵀR − I| = "
-                                    f"{error:.3g}, det R = {det:.6g}; a rotation has orthonormal columns and det +1, "
-                                    "a mirror has det −1); build one with materials.orientation_matrix(axis1, "
-                                    "axis2).")
-            orientation = R
-            if isinstance(material, Isotropic):
-                warnings.warn(f"element block '{name}': an orientation has no effect on the isotropic material "
-                              f"'{material.name}'; it is ignored. Leave it out, or give the block its orthotropic "
-                              "material.", stacklevel=2)
+        hourglass, hourglass_kappa = validation.hourglass_options(hourglass, hourglass_kappa, name)
+        orientation = validation.orientation_of(orientation, material, name)
         if not etype.hourglass_control and (hourglass != "stiffness" or hourglass_kappa_given):
             with_hourglass = " and ".join(k for k, f in ELEMENT_TYPES.items() if f.hourglass_control)
             warnings.warn(f"element block '{name}': hourglass control applies to {with_hourglass} only; hourglass = "
                           f"{hourglass!r}, hourglass_kappa = {hourglass_kappa!r} are ignored for {etype.name}.",
                           stacklevel=2)
-        first = sum(b.element_count for b in self.blocks)
         block = ElementBlock(name, etype.name, conn, material, orientation, hourglass, float(hourglass_kappa), first)
         self.blocks.append(block)
         ids = np.arange(first, first + conn.shape[0])

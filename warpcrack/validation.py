@@ -13,8 +13,10 @@ import numpy as np
 
 from .elements import ElementError
 from .loads import LoadError
+from .materials import Isotropic, MaterialError, Orthotropic
 
-__all__ = ["ModelError", "dof_mask", "is_real", "vector3", "node_ids", "resolve_nodes", "check_connectivity",
+__all__ = ["ModelError", "dof_mask", "is_real", "vector3", "node_ids", "resolve_nodes", "connectivity_array",
+           "check_material", "hourglass_options", "orientation_of", "check_connectivity",
            "check_node_sets", "check_crack_nodes", "check_element_geometry", "penalty_time_step",
            "warn_coincident_nodes", "_warn_crack_overclosure", "warn_rigid_drift"]
 
@@ -105,6 +107,82 @@ def resolve_nodes(name_or_ids, node_sets, node_count, where) -> np.ndarray:
         raise ModelError(f"{where}: {label} has node ids outside 0..{node_count - 1}: {bad[:_LISTED].tolist()}; "
                          "a set must number the model's nodes from 0.")
     return ids
+
+
+# --- an element block as given to add_elements ---------------------------------------------------------------
+def connectivity_array(connectivity, etype, kind: str, name: str, first_id: int) -> np.ndarray:
+    """The connectivity as int64 node ids of shape (n, etype.node_count), n ≥ 1, refusing another shape and values
+    that are not integers (``first_id``: the global id of the block's first element, for messages)."""
+    try:
+        conn = np.asarray(connectivity)
+    except (TypeError, ValueError):
+        conn = np.asarray(None)
+    if conn.ndim != 2 or conn.shape[1] != etype.node_count:
+        raise ModelError(f"element block '{name}': {kind} connectivity must have shape (n, {etype.node_count}), "
+                         f"one row of {etype.node_count} node ids per element, got {conn.shape}.")
+    if conn.shape[0] == 0:
+        raise ModelError(f"element block '{name}': the connectivity holds no elements; give at least one or "
+                         "leave the block out.")
+    if not np.issubdtype(conn.dtype, np.integer):
+        if conn.dtype == bool or not np.issubdtype(conn.dtype, np.number):
+            kind_of = "strings" if conn.dtype.kind in "USO" else f"{conn.dtype} values"
+            raise ModelError(f"element block '{name}': connectivity must hold integer node ids, got {kind_of} "
+                             f"such as {conn[0].tolist()!r}; give an int array.")
+        with np.errstate(invalid="ignore"):
+            bad = np.flatnonzero(~(np.isfinite(conn) & (conn == np.round(conn))).all(axis=1))
+        if bad.size:
+            raise ModelError(f"element block '{name}': connectivity must hold integer node ids, but element(s) "
+                             f"{(bad + first_id)[:_LISTED].tolist()} hold {conn[bad[0]].tolist()}; give node ids "
+                             "as integers (an int array).")
+    return conn.astype(np.int64)
+
+
+def check_material(material, name: str) -> None:
+    """An element block's material is an Isotropic or Orthotropic."""
+    if not isinstance(material, (Isotropic, Orthotropic)):
+        hint = (f" (for a library material use warpcrack.materials.material({material!r}))"
+                if isinstance(material, str) else "")
+        got = "None" if material is None else type(material).__name__
+        raise MaterialError(f"element block '{name}': material must be Isotropic or Orthotropic, got "
+                            f"{got}{hint}; every element needs a material.")
+
+
+def hourglass_options(hourglass: str, hourglass_kappa, name: str) -> tuple[str, float]:
+    """The hourglass form and κ (default 0.05 for the stiffness form, 0.1 for the viscous form)."""
+    if hourglass not in ("stiffness", "viscous"):
+        raise ModelError(f"element block '{name}': hourglass = {hourglass!r}; use 'stiffness' or 'viscous'.")
+    if hourglass_kappa is None:
+        hourglass_kappa = 0.05 if hourglass == "stiffness" else 0.1
+    if not (is_real(hourglass_kappa) and np.isfinite(hourglass_kappa) and hourglass_kappa >= 0):
+        raise ModelError(f"element block '{name}': hourglass_kappa = {hourglass_kappa!r} must be a finite number "
+                         "≥ 0 (0.05 by default for the stiffness form, 0.1 for the viscous form).")
+    return hourglass, hourglass_kappa
+
+
+def orientation_of(orientation, material, name: str) -> np.ndarray | None:
+    """The material axes as a rotation matrix (columns = axes 1, 2, 3), refusing what is not a rotation; warns
+    that an isotropic material ignores them."""
+    if orientation is None:
+        return None
+    try:
+        R = np.asarray(orientation, dtype=float)
+    except (TypeError, ValueError):
+        R = np.full(1, np.nan)
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise MaterialError(f"element block '{name}': orientation must be a finite 3×3 rotation matrix "
+                            f"(columns = material axes 1, 2, 3), got {np.asarray(orientation).tolist()!r}; "
+                            "build one with materials.orientation_matrix(axis1, axis2).")
+    error, det = float(np.abs(R.T @ R - np.eye(3)).max()), float(np.linalg.det(R))
+    if error > 1e-6 or det <= 0:
+        raise MaterialError(f"element block '{name}': orientation is not a rotation (|RᵀR − I| = "
+                            f"{error:.3g}, det R = {det:.6g}; a rotation has orthonormal columns and det +1, "
+                            "a mirror has det −1); build one with materials.orientation_matrix(axis1, "
+                            "axis2).")
+    if isinstance(material, Isotropic):
+        warnings.warn(f"element block '{name}': an orientation has no effect on the isotropic material "
+                      f"'{material.name}'; it is ignored. Leave it out, or give the block its orthotropic "
+                      "material.", stacklevel=3)
+    return R
 
 
 # --- the mesh as a whole, at finalize -----------------------------------------------------------------------
