@@ -177,7 +177,8 @@ class Model:
         return resolve_nodes(name_or_ids, self.node_sets, self.node_count, where)
 
     @property
-    def element_ids(self):
+    def element_ids(self) -> np.ndarray:
+        """Global element ids 0..element_count−1."""
         return np.arange(self.element_count)
 
     def element_block(self, element: int) -> tuple[ElementBlock, int]:
@@ -188,16 +189,19 @@ class Model:
         raise IndexError(f"element {element} is not in this model (0..{self.element_count - 1}).")
 
     def describe_element(self, element: int) -> str:
+        """An element for messages: id, type, block, material and centre."""
         b, k = self.element_block(element)
         centre = self.coords[b.connectivity[k]].mean(axis=0)
         return (f"element {element} ({b.kind}, block '{b.name}', material '{b.material.name}', centre "
                 f"[{centre[0]:.4g}, {centre[1]:.4g}, {centre[2]:.4g}] m)")
 
     def describe_node(self, node: int) -> str:
+        """A node for messages: id and position."""
         x = self.coords[node]
         return f"node {node} at [{x[0]:.4g}, {x[1]:.4g}, {x[2]:.4g}] m"
 
     def total_mass(self) -> float:
+        """Sum of the lumped nodal masses [kg]."""
         return float(self.mass_host.sum())
 
     @property
