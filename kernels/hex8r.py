@@ -1,4 +1,4 @@
-"""hex8R: uniform-strain hexahedron with Flanagan–Belytschko hourglass control (F&B 1981; DESIGN §1.4).
+"""hex8R: uniform-strain hexahedron with Flanagan–Belytschko hourglass control (F&B 1981; PHYSICS §1.4).
 
 Per element, from its distinct shape s (geometry + material, deduplicated at build time):
     H = Σ_I u_I ⊗ b_I                 displacement gradient from the mean gradient b = (1/V)∫∇N dV
@@ -265,7 +265,7 @@ def node_values(c_xi: wp.vec3, c_eta: wp.vec3, c_zeta: wp.vec3, c_eta_zeta: wp.v
 def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool, beta_damping: bool,
                                      bulk_viscosity: bool, energy: bool, parallelepiped: bool = False,
                                      axis_aligned: bool = False):
-    """Force kernel for hex8R, specialised at build time (DESIGN §2.4).
+    """Force kernel for hex8R, specialised at build time (ARCHITECTURE §2.4).
 
     Args:
         orthotropic: Stress from a stored 6×6 D (already rotated to global axes) instead of (λ, μ).
@@ -366,7 +366,7 @@ def eval_hex8r_internal_force_kernel(orthotropic: bool, viscous_hourglass: bool,
             dq2 = wp.vec3(0.0)
             dq3 = wp.vec3(0.0)
             if wp.static(beta_damping):
-                # DESIGN §1.6: β K v, the same operator applied to the lagged velocity
+                # PHYSICS §1.6: β K v, the same operator applied to the lagged velocity
                 if wp.static(orthotropic):
                     sigma_d = beta * anisotropic_stress(Hv, shape_D[s])
                 else:

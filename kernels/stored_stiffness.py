@@ -1,4 +1,4 @@
-"""Elements described by a stored element stiffness K_e: hex8 (2×2×2 Gauss, B-bar), hex8I, tet4 (DESIGN §1.4).
+"""Elements described by a stored element stiffness K_e: hex8 (2×2×2 Gauss, B-bar), hex8I, tet4 (PHYSICS §1.4).
 
 K_e is computed at build time (``warpcrack.elements``; the launcher is ``warpcrack.elements.stored_stiffness``)
 once per distinct element shape and indexed per element, so a structured mesh stores a handful of 24×24 matrices.

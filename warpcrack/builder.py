@@ -1,5 +1,5 @@
 """``ModelBuilder``: nodes, elements, sets, boundary conditions, loads and contacts as numpy data, and ``finalize``,
-the one upload point (DESIGN §2.2), as a sequence of named steps: validate the input, prepare the element blocks,
+the one upload point (ARCHITECTURE §2.2), as a sequence of named steps: validate the input, prepare the element blocks,
 assemble the boundary conditions, the initial velocity and the loads, run the mesh diagnostics, upload.
 """
 
@@ -221,7 +221,7 @@ class ModelBuilder:
         self.gravity = vector3(g, "gravity", "acceleration", "[m/s²]")
 
     def set_rayleigh_damping(self, alpha: float = 0.0, beta: float = 0.0) -> None:
-        """Rayleigh damping C = αM + βK (α [1/s], β [s]), DESIGN §1.6."""
+        """Rayleigh damping C = αM + βK (α [1/s], β [s]), PHYSICS §1.6."""
         for key, val in (("alpha", alpha), ("beta", beta)):
             if not (is_real(val) and np.isfinite(val) and val >= 0):
                 raise ModelError(f"Rayleigh damping {key} = {val!r} must be a finite number ≥ 0 (α [1/s], β [s]); "
@@ -237,7 +237,7 @@ class ModelBuilder:
 
     # --- contact ---------------------------------------------------------------------------------------------
     def add_crack_contact(self, crack, **settings) -> None:
-        """Contact between the faces of a crack made by ``warpcrack.crack.split_crack`` (DESIGN §1.8).
+        """Contact between the faces of a crack made by ``warpcrack.crack.split_crack`` (PHYSICS §1.8).
 
         Keyword arguments are ``warpcrack.contact.ContactSettings`` fields: method ('kinematic' | 'penalty'), mu,
         weighting ('balanced' | 'master_slave'), penalty [N/m], skin [m], tolerance, max_iterations, ...

@@ -1,4 +1,4 @@
-"""Modal analysis with the solver's own element matrices and lumped mass (DESIGN §1.11).
+"""Modal analysis with the solver's own element matrices and lumped mass (PHYSICS §1.11).
 
 K is assembled from the same per-shape element matrices the explicit kernels apply (for hex8r: the one-point
 stiffness plus the stiffness-form hourglass term), M is the same lumped mass, and prescribed dofs are removed.

@@ -1,6 +1,6 @@
 """The model containers: ``Model`` (time-invariant, on one device), ``State`` (per step) and ``ElementBlock``.
 
-DESIGN §2.2: ``warpcrack.builder.ModelBuilder.finalize(device)`` fills a Model, the one place where data moves to
+ARCHITECTURE §2.2: ``warpcrack.builder.ModelBuilder.finalize(device)`` fills a Model, the one place where data moves to
 the device; Control (the loads) is in ``warpcrack.loads``.
 """
 
@@ -65,7 +65,7 @@ class ElementBlock:
 
 
 class State:
-    """Per-step state of the explicit solver (DESIGN §2.2), allocated on the model's device."""
+    """Per-step state of the explicit solver (ARCHITECTURE §2.2), allocated on the model's device."""
 
     u: wp.array
     """Displacement u_n [m], shape [node_count], vec3."""
@@ -144,7 +144,7 @@ class Model:
     stable_dt_elements: float
     """min_e Δt_e over the elements [s]."""
     stable_dt: float
-    """Stable step of the model [s]: ``stable_dt_elements``, lowered by penalty contact springs (DESIGN §1.10)."""
+    """Stable step of the model [s]: ``stable_dt_elements``, lowered by penalty contact springs (PHYSICS §1.10)."""
     critical_element: int
     """Global id of the element that sets ``stable_dt_elements``."""
     bc_mask: wp.array

@@ -384,7 +384,7 @@ def check_element_geometry(b, Xs: np.ndarray, inverse: np.ndarray, model) -> Non
 
 
 def penalty_time_step(model, mass) -> None:
-    """DESIGN §1.10: penalty springs lower the step to 2/√(ω_max² + k_p (1/m_s + 1/m_m)); kinematic contact does
+    """PHYSICS §1.10: penalty springs lower the step to 2/√(ω_max² + k_p (1/m_s + 1/m_m)); kinematic contact does
     not change it (§1.8)."""
     from .contact import CrackContactDefinition
 

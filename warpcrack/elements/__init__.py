@@ -1,4 +1,4 @@
-"""Element formulations, one per file, and the registry that names them (DESIGN §1.4).
+"""Element formulations, one per file, and the registry that names them (PHYSICS §1.4).
 
 * ``hex8r`` — one-point hexahedron with Flanagan–Belytschko hourglass control, a force kernel of its own;
 * ``hex8`` (2×2×2 Gauss), ``hex8_bbar`` (B-bar), ``hex8i`` (incompatible modes), ``tet4`` — a stored element

@@ -1,7 +1,7 @@
 """The element interface: what every formulation gives the builder, the solver, modal analysis and the implicit solver.
 
 A formulation is one file of this package with one ``ElementFormulation`` instance, registered by name in
-``warpcrack.elements``. Nothing outside this package switches on an element's name (DESIGN §1.4): the builder calls
+``warpcrack.elements``. Nothing outside this package switches on an element's name (PHYSICS §1.4): the builder calls
 ``prepare`` and ``upload``, the solver calls ``eval_internal_force``, modal analysis and the implicit solver read the
 per-shape stiffness ``ElementBlock.shape_K`` that ``prepare`` returned.
 
@@ -60,7 +60,7 @@ def stack_stiffness(D: np.ndarray, n: int) -> np.ndarray:
 
 
 def element_max_frequency(K: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """ω_e,max = √λ_max(M_e⁻¹ K_e) [rad/s] with lumped element mass m (n, k) (DESIGN §1.3)."""
+    """ω_e,max = √λ_max(M_e⁻¹ K_e) [rad/s] with lumped element mass m (n, k) (PHYSICS §1.3)."""
     s = 1.0 / np.sqrt(np.repeat(m, 3, axis=1))
     A = K * s[:, :, None] * s[:, None, :]
     A = 0.5 * (A + np.transpose(A, (0, 2, 1)))
@@ -68,7 +68,7 @@ def element_max_frequency(K: np.ndarray, m: np.ndarray) -> np.ndarray:
 
 
 def damped_stable_dt(omega: np.ndarray, alpha: float, beta: float, bulk_viscosity: float) -> np.ndarray:
-    """DESIGN §1.3: Δt_e = (2/ω)(√(1+ξ²) − ξ) [s] with ξ = α/(2ω) + βω/2 + b1."""
+    """PHYSICS §1.3: Δt_e = (2/ω)(√(1+ξ²) − ξ) [s] with ξ = α/(2ω) + βω/2 + b1."""
     xi = alpha / (2.0 * omega) + 0.5 * beta * omega + bulk_viscosity
     return (2.0 / omega) * (np.sqrt(1.0 + xi * xi) - xi)
 

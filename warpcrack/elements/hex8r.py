@@ -1,5 +1,5 @@
 """hex8r: the one-point (uniform strain) hexahedron with Flanagan–Belytschko hourglass control (F&B 1981;
-DESIGN §1.4), evaluated by the force kernel of ``warpcrack.kernels.hex8r`` from its mean gradient b and hourglass
+PHYSICS §1.4), evaluated by the force kernel of ``warpcrack.kernels.hex8r`` from its mean gradient b and hourglass
 vectors γ; its launcher is here.
 
 K_e (for modal analysis, the implicit solver and the stable step) is the one-point stiffness plus the
@@ -86,7 +86,7 @@ def element_stiffness(X: np.ndarray, D, hourglass_kappa: float = 0.05, where: st
 
 
 def stable_dt(b: np.ndarray, c_d) -> np.ndarray:
-    """Flanagan–Belytschko element step Δt_e = 1 / (c_d √(2 b_Ij b_Ij)) [s] (DESIGN §1.3).
+    """Flanagan–Belytschko element step Δt_e = 1 / (c_d √(2 b_Ij b_Ij)) [s] (PHYSICS §1.3).
 
     With b the mean gradient (F&B's B divided by V); a cube of side h gives h/(√3 c_d).
     """
@@ -135,7 +135,7 @@ class Hex8RArrays:
     shape_bulk: wp.array
     """Bulk-viscosity coefficient b1 ρ c_d L_e [Pa·s] (0 without bulk viscosity), shape [S], float32."""
     parallelepiped: bool = False
-    """Every shape is a parallelepiped: the butterfly path (DESIGN §2.4), ``shape_b`` holds B's rows."""
+    """Every shape is a parallelepiped: the butterfly path (ARCHITECTURE §2.4), ``shape_b`` holds B's rows."""
     axis_aligned: bool = False
     """... with edges along x, y, z (B diagonal): the axis-aligned butterfly path."""
 
