@@ -264,18 +264,23 @@ class ModelBuilder:
     # --- finalize ------------------------------------------------------------------------------------------
     def finalize(self, device: str = "cpu") -> Model:
         """Validate, compute element data and upload everything to ``device`` (the one upload point)."""
+        # the input fits together: elements on existing distinct nodes, every node used, sets and cracks in range
         coords = self._checked_coords()
         twins = validation.check_crack_nodes(self.contacts, self._twins, coords.shape[0])
         model = self._new_model(device, coords)
+        # per block and distinct shape: geometry check, K_e, lumped mass, stable step (host)
         shape_data = self._prepare_blocks(model)
+        # mesh diagnostics that need the masses and steps
         validation.penalty_time_step(model, model.mass_host)
         validation.warn_coincident_nodes(model, twins)
         validation._warn_crack_overclosure(model)
+        # prescribed dofs, v_0 and nodal loads, sharing one list of amplitudes
         amplitudes: list[Amplitude] = []
         bc_amp = self._boundary_conditions(model, amplitudes)
         self._initial_velocity(model, bc_amp, amplitudes)
         entries, loads = self._nodal_loads(model, amplitudes)
         validation.warn_rigid_drift(model.bc_mask_host, loads, self.gravity, self.contacts)
+        # the one upload: nodal arrays, each block's typed arrays, the loads
         with wp.ScopedDevice(model.device):
             self._upload(model, shape_data, bc_amp)
             model.control = build_control(model.node_count, *entries, amplitudes, loads)
