@@ -254,12 +254,14 @@ def _mesh_file(scene: Scene) -> _Body:
 def _builder(scene: Scene, body: _Body):
     """The ``ModelBuilder`` of the body: [element] type, hex8r hourglass, materials and material axes by layer,
     each block through ``ModelBuilder.add_elements`` and its checks."""
+    from .elements import element_type
     from .materials import MaterialError
     from .mesh import MeshError
 
     el = scene.data.get("element", {})
     element = el.get("type", "hex8i")
-    kwargs = {k: el[k] for k in ("hourglass", "hourglass_kappa") if k in el and element == "hex8r"}
+    hourglass = element_type(element).hourglass_control
+    kwargs = {k: el[k] for k in ("hourglass", "hourglass_kappa") if k in el and hourglass}
     try:
         return body.mesh.to_builder(element=element, materials=body.materials, orientations=body.orientations,
                                     **kwargs)
