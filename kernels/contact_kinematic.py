@@ -20,8 +20,8 @@ direction, direction k at rows ``first`` … ``first + count − 1``); the maste
 import warp as wp
 
 from . import MODULE_OPTIONS
-from .faces import (face_has_node, face_nodes, face_normal_at, interpolate, point_on_face, project_on_face,
-                    scatter)
+from .faces import (face_has_node, face_nodes, face_normal_at, face_reference_nodes, interpolate, point_on_face,
+                    project_on_face, scatter)
 from .integrate import CLOCK_STEP, step_sizes
 
 wp.set_module_options(MODULE_OPTIONS)
@@ -291,11 +291,8 @@ def predict_face_constraint(
     delta = wp.dot(best_xm - p, best_n)  # E5: > 0 is penetration
     reference_penetration = wp.float32(0.0)
     if clock_in[CLOCK_STEP] == wp.float64(0.0):  # the overclosure of the reference configuration (u = 0)
-        x_ref = wp.vec3(0.0)
-        for k in range(4):
-            if best_face[k] >= 0:
-                x_ref += best_w[k] * (x0[best_face[k]] - origin)
-        reference_penetration = wp.dot(x_ref, best_n)
+        ra, rb, rc, rd = face_reference_nodes(best_face, origin, x0)
+        reference_penetration = wp.dot(interpolate(best_face, best_w, ra, rb, rc, rd), best_n)
     allowed = overclosure_allowance(c, reference_penetration, tolerance_length, d.overclosure_steps, clock_in,
                                     overclosure_out)
     delta = delta - allowed

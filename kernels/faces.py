@@ -44,6 +44,18 @@ def face_nodes(face: wp.vec4i, origin: wp.vec3, x0: wp.array(dtype=wp.vec3), u: 
 
 
 @wp.func
+def face_reference_nodes(face: wp.vec4i, origin: wp.vec3, x0: wp.array(dtype=wp.vec3)):
+    """Reference positions x0 of a face's nodes relative to ``origin``; a triangle repeats its third node."""
+    xa = x0[face[0]] - origin
+    xb = x0[face[1]] - origin
+    xc = x0[face[2]] - origin
+    xd = xc
+    if face[3] >= 0:
+        xd = x0[face[3]] - origin
+    return xa, xb, xc, xd
+
+
+@wp.func
 def face_values(face: wp.vec4i, values: wp.array(dtype=wp.vec3)):
     """The values at a face's nodes; a triangle repeats its third node."""
     va = values[face[0]]
