@@ -49,6 +49,8 @@ ISTAT_NONCONVERGED_RUN = wp.constant(7)  # increments of a captured run that sto
 ISTAT_SLID = wp.constant(8)  # small sliding: slaves found farther than SMALL_SLIDING_LIMIT from their anchor
 ISTAT_SLOTS = 9
 
+STAT_RESET_DIM = max(STAT_STEP_SLOTS, ISTAT_STEP_SLOTS)  # per-increment slots of both arrays (reset_stats)
+
 SMALL_SLIDING_LIMIT = wp.constant(0.2)  # tangential offset from the anchor, relative to the local face size
 
 DIRECTION_FACES = wp.constant(0)  # master: a face set (a crack face)
@@ -652,9 +654,7 @@ def reset_stats(i: int, stats_out: wp.array(dtype=wp.float32), istats_out: wp.ar
         istats_out[i] = 0
 
 
-# --- the kernels of the launch-per-phase increment: each a parallel launch over constraints, faces or nodes -------
-STAT_RESET_DIM = max(STAT_STEP_SLOTS, ISTAT_STEP_SLOTS)  # threads of reset_contact_stats
-
+# --- the kernels of the launch-per-phase increment: each a parallel launch over constraints or nodes -------------
 
 @wp.kernel
 def reset_contact_stats(
