@@ -1,4 +1,4 @@
-"""Elastic bar striking a rigid wall (VERIFICATION rung 14), kinematic contact against a rigid plane.
+"""Elastic bar striking a rigid wall (docs/verification.md rung 14), kinematic contact against a rigid plane.
 
 L = 0.2 m, square section 0.02 m, E = 200 GPa, ν = 0.3, ρ = 8000 kg/m³, lateral displacements constrained (so the
 wave speed is c_p = √(E(1−ν)/(ρ(1+ν)(1−2ν))) = 5801 m/s), initial gap 2 mm, v₀ = 100 m/s toward the wall.
@@ -10,14 +10,12 @@ Analytic: contact starts at gap/v₀ = 20 µs, lasts 2L/c_p = 68.95 µs, contact
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 
 import numpy as np
-import warp as wp
 
 import warpcrack as wc
+from warpcrack import example
 from warpcrack.mesh import Layer, box_mesh
 
 L, A_SIDE, GAP, V0 = 0.2, 0.02, 2e-3, 100.0
@@ -68,8 +66,8 @@ def contact_window(t, force, penetration=None, approach_speed=None):
 def run(nx=100, element="hex8r", device="cpu", out_dir=None, t_end=1.2e-4, method="kinematic", penalty=0.0,
         dt=None, force_dt=False):
     model = build_model(nx, element, device, method, penalty)
-    sim = wc.Simulation(model, dt=dt, force_dt=force_dt, output_dir=out_dir, history_sets=["xmax"],
-                        energy_tolerance=None)
+    sim = wc.Simulation(model, dt=dt, outputs=wc.Outputs(dir=out_dir, history_sets=["xmax"]),
+                        checks=wc.Checks(energy_tolerance=None), force_dt=force_dt)
     result = sim.run(t_end=t_end)
     c = result.contact
     t, force = c["t_s"], c["normal_force_N"]
@@ -113,29 +111,21 @@ def plot(path, t, force, numbers):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = example.parser(__doc__, out="runs/bar_impact")
     p.add_argument("--nx", type=int, default=None, help="elements along the bar (default 200, quick 50)")
     p.add_argument("--element", default="hex8r", choices=sorted(wc.ELEMENT_TYPES))
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--quick", action="store_true")
-    p.add_argument("--out", default="runs/bar_impact")
-    p.add_argument("--json", default=None)
     args = p.parse_args(argv)
-    wp.config.log_level = 30  # warnings only
     nx = args.nx or (50 if args.quick else 200)
-    with wp.ScopedDevice(args.device):
+    with example.on_device(args.device):
         numbers, (t, force) = run(nx, args.element, args.device, args.out)
     os.makedirs(args.out, exist_ok=True)
     png = os.path.join(args.out, "contact_force.png")
     plot(png, t, force, numbers)
     numbers["plot_png"] = png
-    for k in ("contact_onset_s", "analytic_onset_s", "contact_duration_s", "analytic_duration_s",
-              "plateau_contact_stress_pa", "analytic_contact_stress_pa", "peak_contact_stress_pa",
-              "max_penetration_m", "dt_s"):
-        print(f"{k:28s} {numbers[k]:.6g}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(numbers, fh, indent=2)
+    example.print_numbers(numbers, ("contact_onset_s", "analytic_onset_s", "contact_duration_s", "analytic_duration_s",
+                                    "plateau_contact_stress_pa", "analytic_contact_stress_pa",
+                                    "peak_contact_stress_pa", "max_penetration_m", "dt_s"), width=28)
+    example.write_json(numbers, args.json)
     return numbers
 
 

@@ -1,4 +1,4 @@
-"""Two identical elastic bars colliding end to end (VERIFICATION rung 13), kinematic contact on a crack.
+"""Two identical elastic bars colliding end to end (docs/verification.md rung 13), kinematic contact on a crack.
 
 Each bar L = 0.1 m, section 0.01 × 0.01 m, E = 200 GPa, ν = 0.3, ρ = 8000 kg/m³, laterally constrained (so the
 wave speed is c_p). The pair is one mesh split by a crack through the whole section at x = L; the bars move toward
@@ -10,13 +10,10 @@ velocities (up to the inelastic loss at the contact nodes, which shrinks with me
 
 from __future__ import annotations
 
-import argparse
-import json
-
 import numpy as np
-import warp as wp
 
 import warpcrack as wc
+from warpcrack import example
 from warpcrack.mesh import Layer, box_mesh
 
 L, SIDE, V_REL = 0.1, 0.01, 10.0
@@ -44,7 +41,7 @@ def run(nx=50, element="hex8r", device="cpu", out_dir=None, weighting="balanced"
     lam, mu = BAR.lame
     c = np.sqrt((lam + 2 * mu) / BAR.rho)
     duration = 2 * L / c
-    sim = wc.Simulation(model, history_sets=["left", "right"], output_dir=out_dir)
+    sim = wc.Simulation(model, outputs=wc.Outputs(history_sets=["left", "right"], dir=out_dir))
     result = sim.run(t_end=1.5 * duration)
     ct = result.contact
     t, force = ct["t_s"], ct["normal_force_N"]
@@ -74,24 +71,16 @@ def run(nx=50, element="hex8r", device="cpu", out_dir=None, weighting="balanced"
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = example.parser(__doc__)
     p.add_argument("--nx", type=int, default=None, help="elements per bar (default 100, quick 25)")
     p.add_argument("--element", default="hex8r", choices=sorted(wc.ELEMENT_TYPES))
     p.add_argument("--weighting", default="balanced", choices=["balanced", "master_slave"])
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--quick", action="store_true")
-    p.add_argument("--out", default=None)
-    p.add_argument("--json", default=None)
     args = p.parse_args(argv)
-    wp.config.log_level = 30  # warnings only
     nx = args.nx or (25 if args.quick else 100)
-    with wp.ScopedDevice(args.device):
+    with example.on_device(args.device):
         numbers = run(nx, args.element, args.device, args.out, args.weighting)
-    for k, v in numbers.items():
-        print(f"{k:30s} {v:.6g}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(numbers, fh, indent=2)
+    example.print_numbers(numbers, width=30)
+    example.write_json(numbers, args.json)
     return numbers
 
 
