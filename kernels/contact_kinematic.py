@@ -63,16 +63,14 @@ PLANE_FACE = wp.constant(-2)  # c_face[0] of a constraint against a rigid plane 
 class ContactDirection:
     """The fixed data of one slave set against one master (DESIGN §2.2 'Contacts').
 
-    Its constraints are rows ``first`` … ``first + count − 1`` of the constraint arrays, its master faces rows
-    ``face_first`` … ``face_first + face_count − 1`` of the face arrays (none for a plane).
+    Its constraints are rows ``first`` … ``first + count − 1`` of the constraint arrays; the candidate lists of
+    those rows point into the face arrays (the faces of a direction are one block there, none for a plane).
     """
 
     kind: int  # DIRECTION_FACES or DIRECTION_PLANE
     small_sliding: int  # 1: pairs fixed after the first increment (ContactSettings.sliding = "small")
     first: int
     count: int
-    face_first: int
-    face_count: int
     mirror: int  # index of the other direction of a balanced pair in the system's direction array, −1 none
     partition: wp.float32  # ½ balanced, 1 master–slave
     mu: wp.float32

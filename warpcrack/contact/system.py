@@ -100,7 +100,6 @@ class _Direction:
         st.kind = int(kk.DIRECTION_PLANE) if self.plane is not None else int(kk.DIRECTION_FACES)
         st.small_sliding = int(self.settings.sliding == "small")
         st.first, st.count = first, self.count
-        st.face_first, st.face_count = face_first, self.face_count
         st.mirror = system.directions.index(self.mirror) if self.mirror is not None else -1
         st.partition = self.partition
         st.mu = float(self.settings.mu)
