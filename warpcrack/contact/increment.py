@@ -1,4 +1,5 @@
-"""Launcher of the one-launch kinematic increment (``kernels/contact_increment.py``, DESIGN §1.8 steps 2–5)."""
+"""Launcher of the one-launch kinematic increment (``kernels/contact_increment.py``, DESIGN §1.8 steps 2–5) and the
+one-launch form of the increment built from it (the CPU form; ``kinematic.PhasedIncrement`` is the device form)."""
 
 from __future__ import annotations
 
@@ -22,3 +23,14 @@ def contact_increment(system, state, energy: bool, captured: bool, record: bool 
                  s.c_lambda, s.c_friction, s.c_partner, s.overclosure, s.force_n, s.force_t, s.dforce, s.stats,
                  s.istats],
         device=m.device, record_cmd=record)
+
+
+class OneLaunchIncrement:
+    """The kinematic increment as one launch (the CPU form), recorded once for each (energy, captured)."""
+
+    def __init__(self, system, state):
+        self._cmds = {(energy, captured): contact_increment(system, state, energy, captured, record=True)
+                      for energy in (False, True) for captured in (False, True)}
+
+    def launch(self, energy: bool, captured: bool = False) -> None:
+        self._cmds[bool(energy), bool(captured)].launch()

@@ -31,7 +31,7 @@ import warp as wp
 from .. import faces as face_geometry
 from ..kernels import contact_kinematic as kk
 from ..kernels.contact_search import CANDIDATES_MAX
-from .increment import contact_increment
+from .increment import OneLaunchIncrement
 from .kinematic import PhasedIncrement
 from .output import gather_crack_opening, sum_contact_forces
 from .penalty import eval_penalty_contact_force
@@ -176,8 +176,7 @@ class ContactSystem:
         # CPU arrays are host memory: one numpy view each serves every readback
         self._views = (self.stats.numpy(), self.istats.numpy()) if model.device.is_cpu else None
         self._phased = PhasedIncrement(self, state)
-        self._one_launch = {(energy, captured): contact_increment(self, state, energy, captured, record=True)
-                            for energy in (False, True) for captured in (False, True)} if self.directions else {}
+        self._one_launch = OneLaunchIncrement(self, state)
         self._penalty = [eval_penalty_contact_force(self, dr, state, record=True) for dr in self.directions]
         self._sums = sum_contact_forces(self, self.sum_stats, record=True)
 
@@ -360,16 +359,15 @@ class ContactSystem:
         """Steps 2–5 on the predicted state (u*, v*, a*) in one launch, relaunched once after a candidate rebuild;
         ``energy`` also adds the contact terms to state.energy."""
         if self._capturing:  # no host in between: statistics are read after the captured run (end_captured)
-            self._one_launch[bool(energy), True].launch()
+            self._one_launch.launch(energy, captured=True)
             return
         if self._stale:
             self.rebuild()
-        cmd = self._one_launch[bool(energy), False]
-        cmd.launch()
+        self._one_launch.launch(energy)
         stats, istats = self._read_stats()
         if istats[kk.ISTAT_REBUILD]:
             self.rebuild()
-            cmd.launch()
+            self._one_launch.launch(energy)
             stats, istats = self._read_stats()
         self._unread = True
         if istats[kk.ISTAT_NONCONVERGED]:
