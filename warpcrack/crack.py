@@ -779,7 +779,8 @@ def _check_pieces(mesh: Mesh, topo: _Topology, faces: np.ndarray, allow_separati
 def _face_nodes_and_areas(face_nodes: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sorted node ids of one crack face and the tributary area ∫ N_I dA of each [m²]."""
     ids, inverse = np.unique(face_nodes, return_inverse=True)
-    areas = np.bincount(inverse.ravel(), weights=face_geometry.nodal_areas(points[face_nodes]).ravel(), minlength=ids.size)
+    areas = np.bincount(inverse.ravel(), weights=face_geometry.nodal_areas(points[face_nodes]).ravel(),
+                        minlength=ids.size)
     return ids, areas
 
 
