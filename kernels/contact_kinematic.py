@@ -20,8 +20,8 @@ direction, direction k at rows ``first`` … ``first + count − 1``); the maste
 import warp as wp
 
 from . import MODULE_OPTIONS
-from .faces import (face_has_node, face_nodes, face_normal_at, interpolate, point_on_face, project_on_face,
-                    scatter)
+from .faces import (face_has_node, face_nodes, face_normal_at, face_reference_nodes, interpolate, point_on_face,
+                    project_on_face, scatter)
 from .integrate import CLOCK_STEP, step_sizes
 
 wp.set_module_options(MODULE_OPTIONS)
@@ -49,6 +49,8 @@ ISTAT_NONCONVERGED_RUN = wp.constant(7)  # increments of a captured run that sto
 ISTAT_SLID = wp.constant(8)  # small sliding: slaves found farther than SMALL_SLIDING_LIMIT from their anchor
 ISTAT_SLOTS = 9
 
+STAT_RESET_DIM = max(STAT_STEP_SLOTS, ISTAT_STEP_SLOTS)  # per-increment slots of both arrays (reset_stats)
+
 SMALL_SLIDING_LIMIT = wp.constant(0.2)  # tangential offset from the anchor, relative to the local face size
 
 DIRECTION_FACES = wp.constant(0)  # master: a face set (a crack face)
@@ -61,16 +63,14 @@ PLANE_FACE = wp.constant(-2)  # c_face[0] of a constraint against a rigid plane 
 class ContactDirection:
     """The fixed data of one slave set against one master (DESIGN §2.2 'Contacts').
 
-    Its constraints are rows ``first`` … ``first + count − 1`` of the constraint arrays, its master faces rows
-    ``face_first`` … ``face_first + face_count − 1`` of the face arrays (none for a plane).
+    Its constraints are rows ``first`` … ``first + count − 1`` of the constraint arrays; the candidate lists of
+    those rows point into the face arrays (the faces of a direction are one block there, none for a plane).
     """
 
     kind: int  # DIRECTION_FACES or DIRECTION_PLANE
     small_sliding: int  # 1: pairs fixed after the first increment (ContactSettings.sliding = "small")
     first: int
     count: int
-    face_first: int
-    face_count: int
     mirror: int  # index of the other direction of a balanced pair in the system's direction array, −1 none
     partition: wp.float32  # ½ balanced, 1 master–slave
     mu: wp.float32
@@ -291,11 +291,8 @@ def predict_face_constraint(
     delta = wp.dot(best_xm - p, best_n)  # E5: > 0 is penetration
     reference_penetration = wp.float32(0.0)
     if clock_in[CLOCK_STEP] == wp.float64(0.0):  # the overclosure of the reference configuration (u = 0)
-        x_ref = wp.vec3(0.0)
-        for k in range(4):
-            if best_face[k] >= 0:
-                x_ref += best_w[k] * (x0[best_face[k]] - origin)
-        reference_penetration = wp.dot(x_ref, best_n)
+        ra, rb, rc, rd = face_reference_nodes(best_face, origin, x0)
+        reference_penetration = wp.dot(interpolate(best_face, best_w, ra, rb, rc, rd), best_n)
     allowed = overclosure_allowance(c, reference_penetration, tolerance_length, d.overclosure_steps, clock_in,
                                     overclosure_out)
     delta = delta - allowed
@@ -655,9 +652,7 @@ def reset_stats(i: int, stats_out: wp.array(dtype=wp.float32), istats_out: wp.ar
         istats_out[i] = 0
 
 
-# --- the kernels of the launch-per-phase increment: each a parallel launch over constraints, faces or nodes -------
-STAT_RESET_DIM = max(STAT_STEP_SLOTS, ISTAT_STEP_SLOTS)  # threads of reset_contact_stats
-
+# --- the kernels of the launch-per-phase increment: each a parallel launch over constraints or nodes -------------
 
 @wp.kernel
 def reset_contact_stats(
