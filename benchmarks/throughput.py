@@ -29,7 +29,8 @@ Each configuration is also timed replayed from captured graphs (``ExplicitSolver
 "graph µs" column; element-updates/s and the ratio use the conservative one-by-one figure. The fixed per-step cost
 (Python and Warp launch overhead, no real work) is measured both ways on a 1-element model of each type and set
 against the per-step time of the cantilever mesh. A configuration whose estimated peak memory is
-above 8 GB (or 80 % of the available memory) is skipped with a note.
+above 8 GB (``--memory-budget``) or 80 % of the available memory is skipped with a note; ``--no-baseline`` times
+warpcrack alone (for meshes whose baseline would take minutes to assemble, e.g. the largest on a GPU).
 
     python benchmarks/throughput.py                              # 1e3, 1e4, 1e5 elements, all types, cpu
     python benchmarks/throughput.py --elements hex8r --large     # adds ~3e5 and ~1e6 hex8r elements
@@ -377,15 +378,15 @@ def available_memory() -> float:
 
 
 def measure(config: dict, device, target_s: float, jitter: float = 0.0, baseline: bool = True,
-            calculix: bool = False) -> dict | None:
+            calculix: bool = False, memory_budget: float = MEMORY_BUDGET) -> dict | None:
     """Time one configuration (warpcrack, then the baseline); None when it would not fit in memory."""
     kind, cells = config["kind"], config["cells"]
     peak = estimated_peak_bytes(kind, cells, jitter)
-    limit = min(MEMORY_BUDGET, 0.8 * available_memory())
+    limit = min(memory_budget, 0.8 * available_memory())
     mesh_name = "x".join(map(str, cells))
     if peak > limit:
         print(f"  skip {kind} {mesh_name}: estimated peak memory {peak / 1e9:.1f} GB is above {limit / 1e9:.1f} GB "
-              f"(the {MEMORY_BUDGET / 1e9:.0f} GB budget or 80 % of the memory available)", flush=True)
+              f"(the {memory_budget / 1e9:.0f} GB budget or 80 % of the memory available)", flush=True)
         return None
     t_build = time.perf_counter()
     model = build_model(kind, config["length"], config["width"], config["height"], cells, device, jitter=jitter)
@@ -527,6 +528,10 @@ def main(argv=None):
     p.add_argument("--no-calculix", action="store_true",
                    help="skip the CalculiX peer (run by default on the cantilever and the 20k hex8r beam when "
                         "ccx is installed: apt-get install calculix-ccx)")
+    p.add_argument("--no-baseline", action="store_true",
+                   help="time warpcrack only (the scipy baseline of a large mesh takes minutes to assemble)")
+    p.add_argument("--memory-budget", type=float, default=MEMORY_BUDGET / 1e9,
+                   help=f"GB: skip a configuration estimated above it (default {MEMORY_BUDGET / 1e9:g})")
     args = p.parse_args(argv)
     if not 0.0 <= args.jitter < 0.5:
         p.error(f"--jitter {args.jitter}: give a fraction of the cell edge in [0, 0.5), which keeps every element "
@@ -555,7 +560,8 @@ def main(argv=None):
         for config in configurations(args.elements, sizes, args.large, args.quick):
             print(f"  {config['kind']} {config['label']} {'x'.join(map(str, config['cells']))} ...", flush=True)
             peer = use_ccx and config["label"] in ("cantilever", "beam-20k") and cx.CCX_ELEMENT.get(config["kind"])
-            rec = measure(config, args.device, target, jitter=args.jitter, calculix=bool(peer))
+            rec = measure(config, args.device, target, jitter=args.jitter, baseline=not args.no_baseline,
+                          calculix=bool(peer), memory_budget=args.memory_budget * 1e9)
             if rec is not None:
                 rec["step_overhead_s"] = overhead[rec["element"]]
                 rec["graph_step_overhead_s"] = graph_overhead[rec["element"]]

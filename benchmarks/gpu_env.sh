@@ -1,0 +1,34 @@
+# Sourced (from the repository root) by gpu_stage.sh and gpu_check.sh: the environment the bundle's packages run
+# in on the device machine. WORK (default .gpu_cache) is an ignored folder of the working tree, so on a warm
+# machine it outlives the call: the unpacked site, the linked libraries and Warp's kernel cache stay for the next.
+WORK="${WORK:-.gpu_cache}"
+GPU_SITE="$PWD/$WORK/site"
+export PYTHONPATH="$GPU_SITE${PYTHONPATH:+:$PYTHONPATH}"
+export LD_LIBRARY_PATH="$PWD/$WORK/ld${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+export WARP_CACHE_PATH="$PWD/$WORK/warp-cache"
+export PYTHONUNBUFFERED=1 MPLBACKEND=Agg
+
+# Link into $WORK/ld the bundled libraries libgmsh needs that this machine lacks (GPU_BUNDLED_LIBS=all: every one,
+# which the dry run uses to prove the bundled set is complete).
+gpu_link_libs() {
+    mkdir -p "$WORK/ld"
+    rm -f "$WORK"/ld/*
+    [ -d "$GPU_SITE/gmsh_deps" ] || return 0
+    local known
+    known=$( (ldconfig -p 2>/dev/null || /sbin/ldconfig -p 2>/dev/null) | awk 'NR > 1 {print $1}')
+    for f in "$GPU_SITE"/gmsh_deps/*; do
+        local n; n=$(basename "$f")
+        if [ "${GPU_BUNDLED_LIBS:-missing}" = all ] || ! grep -qx "$n" <<<"$known"; then ln -s "$f" "$WORK/ld/$n"; fi
+    done
+    echo "bundled libraries linked for libgmsh: $(ls "$WORK/ld" | tr '\n' ' ')"
+}
+
+# The project as a wheel would install it (warpcrack/ with kernels/ as warpcrack.kernels), refreshed from the
+# working tree on every call; python3 -P keeps the repository root (which holds warpcrack/ without kernels/) off
+# sys.path.
+gpu_install_project() {
+    rm -rf "$GPU_SITE/warpcrack"
+    cp -r warpcrack "$GPU_SITE/warpcrack"
+    cp -r kernels "$GPU_SITE/warpcrack/kernels"
+    find "$GPU_SITE/warpcrack" -name __pycache__ -prune -exec rm -rf {} +
+}
