@@ -65,7 +65,7 @@ EOF
     local sp; sp=$("$DRY/venv/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
     echo "$DRY/image" > "$sp/device_image.pth"
     export PATH="$DRY/venv/bin:$PATH"
-    (cd "$DRY/repo" && python3 -P -c "import sys; print('  clean python:', sys.executable, sys.version.split()[0])
+    (cd "$DRY/repo" && python3 -c "import sys; print('  clean python:', sys.executable, sys.version.split()[0])
 missing = []
 for m in ('warp', 'gmsh', 'meshio', 'pyvista'):
     try:

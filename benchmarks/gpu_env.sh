@@ -3,9 +3,9 @@
 # machine it outlives the call: the unpacked site, the linked libraries and Warp's kernel cache stay for the next.
 WORK="${WORK:-.gpu_cache}"
 GPU_SITE="$PWD/$WORK/site"
-export PYTHONPATH="$GPU_SITE${PYTHONPATH:+:$PYTHONPATH}"
+export PYTHONPATH="$GPU_SITE:$PWD${PYTHONPATH:+:$PYTHONPATH}"
 export LD_LIBRARY_PATH="$PWD/$WORK/ld${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
-export WARP_CACHE_PATH="$PWD/$WORK/warp-cache"
+export WARP_CACHE_PATH="${GPU_WARP_CACHE:-$PWD/$WORK/warp-cache}"
 export PYTHONUNBUFFERED=1 MPLBACKEND=Agg
 
 # Link into $WORK/ld the bundled libraries libgmsh needs that this machine lacks (GPU_BUNDLED_LIBS=all: every one,
@@ -23,12 +23,8 @@ gpu_link_libs() {
     echo "bundled libraries linked for libgmsh: $(ls "$WORK/ld" | tr '\n' ' ')"
 }
 
-# The project as a wheel would install it (warpcrack/ with kernels/ as warpcrack.kernels), refreshed from the
-# working tree on every call; python3 -P keeps the repository root (which holds warpcrack/ without kernels/) off
-# sys.path.
+# The project's layout as its wheel installs it (kernels/ as warpcrack.kernels), in place: an ignored link
+# warpcrack/kernels -> ../kernels, with the repository root on PYTHONPATH (the device has no editable install).
 gpu_install_project() {
-    rm -rf "$GPU_SITE/warpcrack"
-    cp -r warpcrack "$GPU_SITE/warpcrack"
-    cp -r kernels "$GPU_SITE/warpcrack/kernels"
-    find "$GPU_SITE/warpcrack" -name __pycache__ -prune -exec rm -rf {} +
+    [ -e warpcrack/kernels ] || ln -s ../kernels warpcrack/kernels
 }

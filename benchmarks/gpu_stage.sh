@@ -23,7 +23,7 @@ stage() {
     echo "== machine"
     (nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.sm --format=csv,noheader 2>&1 || echo "no nvidia-smi") | head -4
     echo "$(nproc) cores, $(free -g 2>/dev/null | awk '/Mem:/ {print $2 " GiB memory"}'), $(df -h . | awk 'NR == 2 {print $4 " free disk"}')"
-    python3 -P benchmarks/gpu_bundle.py probe --work "$WORK" || return 1
+    python3 benchmarks/gpu_bundle.py probe --work "$WORK" || return 1
     return "$rc"
 }
 stage 2>&1 | tee -a "$OUT/stage.txt"

@@ -125,8 +125,10 @@ def main(argv=None) -> int:
                   f"{fmt(r.get('scipy_cpu')):>9s} {fmt(r.get('cuda_over_cpu'), '.1f'):>8s} "
                   f"{fmt(r.get('cuda_over_scipy'), '.1f'):>10s}")
     for name, h in summary["headline"].items():
+        whole = summary["steps"].get(f"headline_{name}", {}).get("wall_s")
         print(f"  headline on {name}: {h['steps']} steps in {fmt(h['wall_s'], '.1f')} s "
-              f"({fmt(h['steps_per_s'], '.0f')} steps/s), energy balance error {fmt(h['energy_balance_error'], '.2e')}")
+              f"({fmt(h['steps_per_s'], '.0f')} steps/s; the whole command {fmt(whole, '.1f')} s with start-up, mesh "
+              f"and kernel loading), energy balance error {fmt(h['energy_balance_error'], '.2e')}")
     for c in summary["contact_overhead"]:
         print(f"  contact on {c['device']} ({c['sliding']} sliding, {c['crack_fraction']:.0%} crack, {c['elements']} "
               f"elements): step {c['step_no_contact_s'] * 1e6:.1f} → {c['step_contact_s'] * 1e6:.1f} µs, "

@@ -100,7 +100,7 @@ def test_calls_carry_one_part_each_and_end_with_the_check(tmp_path):
 
 
 def test_bundle_folders_are_ignored_and_left_out_of_the_tree():
-    for path in (".gpu_bundle/p1/manifest.json", ".gpu_cache/site/warp/__init__.py"):
+    for path in (".gpu_bundle/p1/manifest.json", ".gpu_cache/site/warp/__init__.py", "warpcrack/kernels"):
         assert subprocess.run(["git", "-C", ROOT, "check-ignore", "-q", path]).returncode == 0, path
     files = gpu_bundle.tree_files(ROOT)
     assert "benchmarks/gpu_check.sh" in files
