@@ -34,7 +34,8 @@ RES="$WORK/results"
 START=$(date +%s)
 
 # step NAME SECONDS CMD...: run CMD with its output in $RES/NAME.txt, cut to the time left before the deadline;
-# its exit status and wall time go to $RES/steps.tsv, its last lines to the log.
+# its exit status and wall time go to $RES/steps.tsv, its last lines to the log. SIG=INT: stop it with SIGINT,
+# on which pytest still reports and writes its junit XML for the tests it ran.
 step() {
     local name=$1 want=$2; shift 2
     local left=$(( BUDGET - ($(date +%s) - START) ))
@@ -45,7 +46,7 @@ step() {
     fi
     echo "-- $name (≤ $want s): $*"
     local t0 rc; t0=$(date +%s.%N)
-    timeout -k 10 "$want" "$@" > "$RES/$name.txt" 2>&1; rc=$?
+    timeout -s "${SIG:-TERM}" -k 20 "$want" "$@" > "$RES/$name.txt" 2>&1; rc=$?
     local wall; wall=$(python3 -c "print(f'{$(date +%s.%N) - $t0:.1f}')")
     printf '%s\t%s\t%s\n' "$name" "$rc" "$wall" >> "$RES/steps.tsv"
     echo "-- $name: rc $rc in $wall s$([ "$rc" -eq 124 ] && echo ' (timed out)')"
@@ -83,7 +84,7 @@ check() {
         TAIL=6 step headline_cuda 90 "${run[@]}" --device "$DEVICE" --out "$WORK/headline_cuda"
         wait $cpu_chain
         # 3. the tests on cuda:0
-        step tests_cuda 150 "${pt[@]}" -n 8 -k cuda tests/ --junitxml "$RES/tests_cuda.xml"
+        SIG=INT step tests_cuda 150 "${pt[@]}" -n 8 -k cuda tests/ --junitxml "$RES/tests_cuda.xml"
         # 4. the largest mesh the budget allows
         step throughput_cuda_large 90 "${tp[@]}" --device "$DEVICE" --elements hex8r --sizes 2000000 --target 0.5 \
             --no-baseline --memory-budget 64 --json "$RES/throughput_cuda_large.json"
@@ -95,7 +96,7 @@ check() {
             --json "$RES/throughput_cpu.json"
         step contact_overhead_cpu 120 "${co[@]}" --device cpu --steps $steps --json "$RES/contact_overhead_cpu.json"
         TAIL=6 step headline_cpu 200 "${run[@]}" "${quick[@]}" --device cpu --out "$WORK/headline_cpu"
-        step tests_cpu 300 "${pt[@]}" -n "${GPU_CHECK_WORKERS:-2}" ${GPU_CHECK_TESTS:-tests/test_devices.py \
+        SIG=INT step tests_cpu 300 "${pt[@]}" -n "${GPU_CHECK_WORKERS:-2}" ${GPU_CHECK_TESTS:-tests/test_devices.py \
             tests/test_elements.py} --junitxml "$RES/tests_cpu.xml"
     fi
     for d in "$WORK"/headline_*; do [ -f "$d/summary.json" ] && cp "$d/summary.json" "$RES/$(basename "$d")_summary.json"; done

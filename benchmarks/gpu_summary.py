@@ -107,14 +107,15 @@ def main(argv=None) -> int:
                "contact_overhead": contact(res)}
     if len(argv) > 1:
         summary["check_wall_s"] = time.time() - float(argv[1])
-    with open(os.path.join(res, "summary.json"), "w") as fh:
-        json.dump(summary, fh, indent=1)
     print("== summary" + (f" (check {summary['check_wall_s']:.0f} s)" if "check_wall_s" in summary else ""))
     for name, s in summary["steps"].items():
         print(f"  step {name:24s} rc {s['rc']:>7s} {s['wall_s']:7.1f} s")
     for name, t in summary["tests"].items():
+        cut = summary["steps"].get(name, {}).get("rc") == "124"
+        t["cut_by_deadline"] = cut
         print(f"  {name}: {t['passed']} passed, {t['failures']} failed, {t['errors']} errors, {t['skipped']} skipped "
-              f"in {t['time_s']:.0f} s" + "".join(f"\n    FAILED {n}" for n in t["failed_names"]))
+              f"in {t['time_s']:.0f} s" + (" (stopped at its deadline: these are the tests that ran)" if cut else "")
+              + "".join(f"\n    FAILED {n}" for n in t["failed_names"]))
     if summary["throughput"]:
         print("  throughput, element-updates/s (launched one by one; graph: replayed from captured graphs):")
         print(f"    {'element':7s} {'mesh':10s} {'elements':>9s} {'cuda':>9s} {'graph':>9s} {'cpu':>9s} {'graph':>9s} "
@@ -133,6 +134,8 @@ def main(argv=None) -> int:
         print(f"  contact on {c['device']} ({c['sliding']} sliding, {c['crack_fraction']:.0%} crack, {c['elements']} "
               f"elements): step {c['step_no_contact_s'] * 1e6:.1f} → {c['step_contact_s'] * 1e6:.1f} µs, "
               f"+{c['contact_extra_per_step']:.0%} bare, +{c['run_contact_extra_per_step']:.0%} in a run")
+    with open(os.path.join(res, "summary.json"), "w") as fh:
+        json.dump(summary, fh, indent=1)
     return 0
 
 
