@@ -12,8 +12,8 @@
 #      CPU beside it, with their wall times (the contact kernels are compiled by then);
 #   3. the test suite's cuda:0 tests (every test with the 'device' fixture at cuda:0, and tests/test_devices.py's
 #      CPU/CUDA agreement tests): pytest -k cuda -n 8;
-#   4. the largest hex8r mesh the time allows (2e6 elements, warpcrack alone: its scipy baseline would take
-#      minutes to assemble; GPU memory holds far more, the gmsh mesh build is what costs).
+#   4. the largest meshes the time allows, hex8r then hex8i (2e6 elements, warpcrack alone: its scipy baseline
+#      would take minutes to assemble; GPU memory holds far more, the gmsh mesh build is what costs).
 # and summary.txt (the key numbers), log.txt (all output) and results.tar.gz (every step's output and JSON).
 # --device cpu --quick is the dry run of the same steps on the CPU at small sizes (benchmarks/gpu_dry_run.sh).
 set -uo pipefail
@@ -88,6 +88,8 @@ check() {
         # 4. the largest mesh the budget allows
         step throughput_cuda_large 90 "${tp[@]}" --device "$DEVICE" --elements hex8r --sizes 2000000 --target 0.5 \
             --no-baseline --memory-budget 64 --json "$RES/throughput_cuda_large.json"
+        step throughput_cuda_large_hex8i 90 "${tp[@]}" --device "$DEVICE" --elements hex8i --sizes 2000000 \
+            --target 0.5 --no-baseline --memory-budget 64 --json "$RES/throughput_cuda_large_hex8i.json"
     else
         # the dry run: the same steps on the CPU, small (--quick), or at the GPU sizes (without --quick)
         local sizes=(100000 1000000) target=0.5 steps=500 quick=()
