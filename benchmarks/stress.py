@@ -136,7 +136,7 @@ def one_element(quick):
 
 
 def fast_impact(quick):
-    import bar_impact
+    from warpcrack.verification import bar_impact
 
     v0 = 100 * bar_impact.V0
     model = bar_impact.build_model(nx=50 if quick else 200, v0=v0)

@@ -18,31 +18,7 @@ import numpy as np
 import warp as wp
 
 import warpcrack as wc
-from warpcrack.mesh import Layer, box_mesh
-
-L, A_SIDE, GAP, V0 = 0.2, 0.02, 2e-3, 100.0
-BAR = wc.Isotropic(2e11, 0.3, 8000.0, name="steel")
-
-
-def p_wave_speed(mat=BAR) -> float:
-    lam, mu = mat.lame
-    return float(np.sqrt((lam + 2 * mu) / mat.rho))
-
-
-def analytic(v0=V0):
-    c = p_wave_speed()
-    return {"analytic_onset_s": GAP / v0, "analytic_duration_s": 2 * L / c,
-            "analytic_contact_stress_pa": BAR.rho * c * v0}
-
-
-def build_model(nx=100, element="hex8r", device="cpu", method="kinematic", penalty=0.0, v0=V0):
-    mesh = box_mesh(L, A_SIDE, [Layer(A_SIDE, 1, "bar", BAR)], nx, 1)
-    builder = mesh.to_builder(element=element)
-    builder.fix(np.arange(mesh.points.shape[0]), dofs="yz")  # laterally constrained bar
-    builder.set_initial_velocity((-v0, 0.0, 0.0))
-    builder.add_rigid_plane("xmin", point=(-GAP, 0.0, 0.0), normal=(1.0, 0.0, 0.0), name="wall", method=method,
-                            penalty=penalty)
-    return builder.finalize(device)
+from warpcrack.verification.bar_impact import A_SIDE, V0, analytic, build_model
 
 
 def contact_window(t, force, penetration=None, approach_speed=None):

@@ -42,7 +42,7 @@ def hf_rms(force: np.ndarray) -> float:
 
 
 def bar_scene(quick):
-    import bar_impact
+    from warpcrack.verification import bar_impact
 
     nx = 50 if quick else 200
     k_elem = bar_impact.BAR.E * (bar_impact.A_SIDE**2 / 4) / (bar_impact.L / nx)  # axial stiffness of an end element

@@ -1,6 +1,8 @@
 """VERIFICATION rungs 10–17: kinematic contact, friction, penalty, search."""
 
+import json
 import os
+import subprocess
 import sys
 import types
 
@@ -12,9 +14,9 @@ import warpcrack as wc
 from warpcrack import elements as el
 from warpcrack.kernels import contact as kc
 from warpcrack.mesh import Layer, box_mesh
+from warpcrack.verification import bar_impact
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "examples"))
 
 STEEL = wc.Isotropic(210e9, 0.3, 7850.0, name="steel")
 H = 0.01
@@ -30,7 +32,16 @@ def momentum(sim):
     return (sim.model.mass_host[:, None] * sim.state.v_half.numpy()).sum(axis=0)
 
 
-def test_rung10_rigid_facet_one_step():
+def run_example(name, tmp_path, device, *args):
+    """The numbers examples/<name>.py writes with --json, run as a subprocess on ``device``."""
+    js = tmp_path / f"{name}.json"
+    proc = subprocess.run([sys.executable, os.path.join(ROOT, "examples", f"{name}.py"), *args, "--device", device,
+                           "--json", str(js)], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(js.read_text())
+
+
+def test_rung10_rigid_facet_one_step(device):
     """One step against a fixed rigid plane: f = m δ/Δt², residual gap 0, normal velocity 0."""
     b = wc.ModelBuilder()
     b.add_nodes(cube((0, 0, 0)))
@@ -38,7 +49,7 @@ def test_rung10_rigid_facet_one_step():
     b.add_node_set("bottom", [0, 1, 2, 3])
     b.set_initial_velocity((0.0, 0.0, -2.0))
     b.add_rigid_plane("bottom", point=(0, 0, 0), normal=(0, 0, 1))
-    model = b.finalize("cpu")
+    model = b.finalize(device)
     sim = wc.Simulation(model)
     sim.run(steps=1)
     dt = sim.dt
@@ -61,7 +72,7 @@ def two_stacked_cubes(weighting, v=1.0):
     return mesh, crack, b
 
 
-def test_rung11_node_against_node_reduced_mass():
+def test_rung11_node_against_node_reduced_mass(device):
     """Slave node on one master node: f = m_s m_m δ/((m_s + m_m) Δt²); total momentum unchanged."""
     mesh = box_mesh(H, H, [Layer(H, 1, "lower", STEEL), Layer(H, 1, "upper", STEEL)], 1, 1)
     mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=H), allow_separation=True)
@@ -74,7 +85,7 @@ def test_rung11_node_against_node_reduced_mass():
     b.set_initial_velocity((0, 0, 1.5), nodes="lower_body")
     b.set_initial_velocity((0, 0, -0.5), nodes="upper_body")
     b.add_crack_contact(crack, weighting="master_slave")
-    model = b.finalize("cpu")
+    model = b.finalize(device)
     sim = wc.Simulation(model)
     p0 = momentum(sim)
     sim.run(steps=1)
@@ -90,7 +101,7 @@ def test_rung11_node_against_node_reduced_mass():
     assert np.abs(gap).max() < GAP_TOL * H
 
 
-def test_rung12_off_centre_slave_iterates_to_tolerance():
+def test_rung12_off_centre_slave_iterates_to_tolerance(device):
     """A small block whose bottom nodes touch a big facet off-centre: the iterated correction brings every
     residual penetration below tolerance and conserves momentum to round-off."""
     big = cube((0, 0, 0), 2 * H)
@@ -105,7 +116,7 @@ def test_rung12_off_centre_slave_iterates_to_tolerance():
                                   minus_faces=np.array([[8, 11, 10, 9]]), plus_nodes=np.arange(4, 8),
                                   minus_nodes=np.arange(8, 12), front_nodes=np.zeros(0, dtype=int))
     b.add_crack_contact(faces, weighting="master_slave")
-    model = b.finalize("cpu")
+    model = b.finalize(device)
     sim = wc.Simulation(model)
     p0 = momentum(sim)
     sim.run(steps=1)
@@ -126,11 +137,10 @@ def test_rung12_off_centre_slave_iterates_to_tolerance():
     assert depth.max() < 1e-5 * H
 
 
-def test_rung13_two_bars():
-    """σ = ρ c v/2, T = 2L/c, velocities exchanged up to a small inelastic loss."""
-    import two_bars
-
-    r = two_bars.run(nx=25)
+def test_rung13_two_bars(tmp_path, device):
+    """σ = ρ c v/2, T = 2L/c, velocities exchanged up to a small inelastic loss (examples/two_bars.py, 25 elements
+    per bar)."""
+    r = run_example("two_bars", tmp_path, device, "--nx", "25")
     assert r["interface_stress_pa"] == pytest.approx(r["analytic_interface_stress_pa"], rel=0.01)
     assert r["contact_duration_s"] == pytest.approx(r["analytic_duration_s"], rel=0.02)
     assert r["final_velocity_left_mps"] == pytest.approx(-r["initial_velocity_left_mps"], rel=0.05)
@@ -140,11 +150,15 @@ def test_rung13_two_bars():
     assert r["max_penetration_m"] < GAP_TOL * 0.004
 
 
-def test_rung14_bar_on_rigid_wall():
-    """Onset 20 µs and duration 68.95 µs within 2 %, contact stress ρ c_p v₀ = 4.64 GPa."""
-    import bar_impact
+def test_rung14_bar_on_rigid_wall(tmp_path, device):
+    """Onset 20 µs and duration 68.95 µs within 2 %, contact stress ρ c_p v₀ = 4.64 GPa (examples/bar_impact.py,
+    50 elements); the example writes its plot."""
+    r = run_example("bar_impact", tmp_path, device, "--nx", "50", "--out", str(tmp_path / "bar"))
+    png = tmp_path / "bar" / "contact_force.png"
+    assert png.stat().st_size > 10_000
+    from PIL import Image
 
-    r, _ = bar_impact.run(nx=50)
+    assert np.asarray(Image.open(png).convert("L")).std() > 5.0  # not blank or single-coloured
     assert r["analytic_onset_s"] == pytest.approx(20e-6, rel=1e-9)
     assert r["analytic_duration_s"] == pytest.approx(68.95e-6, rel=1e-3)
     assert r["contact_onset_s"] == pytest.approx(r["analytic_onset_s"], rel=0.02)
@@ -153,56 +167,57 @@ def test_rung14_bar_on_rigid_wall():
     assert r["max_penetration_m"] < GAP_TOL * 0.004
 
 
-def test_rung15_sliding_block_stops_at_coulomb_distance():
-    """d = v₀²/(2μg), t = v₀/(μg) within 2 %; the friction dissipation takes the kinetic energy."""
-    import sliding_block
-
-    r = sliding_block.run(mu=0.3, v0=0.5)
+def test_rung15_sliding_block_stops_at_coulomb_distance(tmp_path, device):
+    """d = v₀²/(2μg), t = v₀/(μg) within 2 %; the friction dissipation takes the kinetic energy
+    (examples/sliding_block.py)."""
+    r = run_example("sliding_block", tmp_path, device, "--mu", "0.3", "--v0", "0.5")
     assert r["stop_distance_m"] == pytest.approx(r["analytic_stop_distance_m"], rel=0.02)
     assert r["stop_time_s"] == pytest.approx(r["analytic_stop_time_s"], rel=0.02)
     assert r["friction_dissipated_J"] == pytest.approx(r["initial_kinetic_J"], rel=0.02)
     assert r["energy_balance_error"] < 1e-3
 
 
-def test_rung15_subcritical_push_does_not_slide():
+def test_rung15_subcritical_push_does_not_slide(tmp_path, device):
     """A tangential push P = ½ μ m g: the contact nodes stick exactly (the block only shears)."""
-    import sliding_block
-
-    r = sliding_block.run(mu=0.3, push_ratio=0.5)
+    r = run_example("sliding_block", tmp_path, device, "--mu", "0.3", "--push-ratio", "0.5")
     assert r["top_displacement_m"] > 1e-8
     assert r["bottom_slip_m"] < 1e-12
 
 
-def test_rung16_kinematic_keeps_dt_penalty_lowers_it():
+def test_rung16_kinematic_keeps_dt_penalty_lowers_it(device):
     """Kinematic contact leaves the stable Δt alone; a penalty stiff enough to keep penetration comparable needs
     a smaller Δt and blows up at the kinematic one."""
-    import bar_impact
 
-    kin = bar_impact.build_model(nx=25)
-    free = bar_impact.build_model(nx=25, method="kinematic")
+    def run(model, **kw):  # the run of examples/bar_impact.py
+        return wc.Simulation(model, history_sets=["xmax"], energy_tolerance=None, **kw).run(t_end=1.2e-4)
+
+    kin = bar_impact.build_model(nx=25, device=device)
+    free = bar_impact.build_model(nx=25, method="kinematic", device=device)
     assert kin.stable_dt == free.stable_dt_elements
-    r_kin, _ = bar_impact.run(nx=25)
+    r_kin = run(kin)
     k_p = 1e3 * STEEL.E * 0.02  # 1000 × the axial stiffness scale E A / L_e of an end element
-    pen = bar_impact.build_model(nx=25, method="penalty", penalty=k_p)
+    pen = bar_impact.build_model(nx=25, method="penalty", penalty=k_p, device=device)
     assert pen.stable_dt < 0.5 * kin.stable_dt
-    r_pen, _ = bar_impact.run(nx=25, method="penalty", penalty=k_p)
-    assert r_pen["dt_s"] < 0.5 * r_kin["dt_s"]
-    assert np.isfinite(r_pen["peak_contact_stress_pa"]) and r_pen["peak_contact_stress_pa"] > 1e9
+    r_pen = run(pen)
+    assert r_pen.dt < 0.5 * r_kin.dt
+    peak_contact_stress_pa = r_pen.contact["normal_force_N"].max() / bar_impact.A_SIDE**2
+    assert np.isfinite(peak_contact_stress_pa) and peak_contact_stress_pa > 1e9
     with pytest.raises(wc.DivergenceError):
-        bar_impact.run(nx=25, method="penalty", penalty=k_p, dt=r_kin["dt_s"], force_dt=True)
+        run(pen, dt=r_kin.dt, force_dt=True)
 
 
 @pytest.mark.parametrize("shape", ["hexahedron", "tetra"])
-def test_rung17_hash_grid_equals_brute_force(shape):
+def test_rung17_hash_grid_equals_brute_force(shape, device):
     """The hash-grid candidate search returns exactly the brute-force pairs on randomly perturbed crack faces
-    in negative coordinates."""
+    in negative coordinates. Exact on any device: each slave's list is built by one thread, in ascending face
+    order."""
     layers = [Layer(0.004, 2, "lower", STEEL), Layer(0.004, 2, "upper", STEEL)]
     mesh = box_mesh(0.04, 0.02, layers, 10, 5, element_shape=shape, origin=(-0.05, -0.03, -0.02))
     region = wc.PlaneRegion.box(axis="z", value=-0.016, x=(-0.045, -0.015), y=(-0.03, -0.01))
     mesh, crack = wc.split_crack(mesh, region)
     b = mesh.to_builder(element="tet4" if shape == "tetra" else "hex8r")
     b.add_crack_contact(crack)
-    model = b.finalize("cpu")
+    model = b.finalize(device)
     state = wc.State(model)
     rng = np.random.default_rng(7)
     u = np.zeros((model.node_count, 3))
@@ -214,10 +229,10 @@ def test_rung17_hash_grid_equals_brute_force(shape):
     system = ContactSystem(model, state)
     system.rebuild(state.u)
     for dr in system.directions:
-        cand = wp.full((dr.count, int(kc.CANDIDATES_MAX)), -1, dtype=wp.int32)
-        count = wp.zeros(dr.count, dtype=wp.int32)
-        istats = wp.zeros(kc.ISTAT_SLOTS, dtype=wp.int32)
-        wp.launch(kc.find_contact_candidates_brute_force, dim=dr.count,
+        cand = wp.full((dr.count, int(kc.CANDIDATES_MAX)), -1, dtype=wp.int32, device=model.device)
+        count = wp.zeros(dr.count, dtype=wp.int32, device=model.device)
+        istats = wp.zeros(kc.ISTAT_SLOTS, dtype=wp.int32, device=model.device)
+        wp.launch(kc.find_contact_candidates_brute_force, dim=dr.count, device=model.device,
                   inputs=[dr.slaves, dr.faces, model.x0, dr.radius, state.u, dr.centroids, dr.faces.shape[0]],
                   outputs=[cand, count, istats])
         got_count = dr.candidate_count.numpy()
@@ -230,14 +245,14 @@ def test_rung17_hash_grid_equals_brute_force(shape):
         assert istats.numpy()[kc.ISTAT_OVERFLOW] == 0
 
 
-def test_pair_buffer_overflow_is_an_error():
+def test_pair_buffer_overflow_is_an_error(device):
     """More candidates than the buffer holds stops with a clear error instead of dropping pairs."""
     layers = [Layer(0.004, 1, "lower", STEEL), Layer(0.004, 1, "upper", STEEL)]
     mesh = box_mesh(0.04, 0.02, layers, 10, 5)
     mesh, crack = wc.split_crack(mesh, wc.PlaneRegion.box(axis="z", value=0.004, x=(0.0, 0.03)))
     b = mesh.to_builder(element="hex8r")
     b.add_crack_contact(crack, skin=0.03)
-    model = b.finalize("cpu")
+    model = b.finalize(device)
     with pytest.raises(wc.ContactError, match="more than 16 candidate"):
         wc.Simulation(model).run(steps=1)
 
@@ -255,10 +270,10 @@ def delaminated_cantilever(mu=0.3, sliding="finite"):
     return b, mesh
 
 
-def test_delamination_breathing_energy_and_no_penetration():
+def test_delamination_breathing_energy_and_no_penetration(device):
     """A cantilever with a delamination, struck at the tip: faces never interpenetrate beyond tolerance and the
     energy balance (contact dissipation included) holds; μ > 0 exercises the friction pass."""
-    model = delaminated_cantilever()[0].finalize("cpu")
+    model = delaminated_cantilever()[0].finalize(device)
     sim = wc.Simulation(model, history_sets=["tip"], energy_interval=1e-5)
     result = sim.run(t_end=1.5e-3)
     assert result.contact["active"].max() > 0
@@ -268,23 +283,24 @@ def test_delamination_breathing_energy_and_no_penetration():
     assert result.energy["contact_dissipated_J"][-1] >= 0.0
 
 
-def delaminated_cantilever_over_a_stop(mu=0.3):
+def delaminated_cantilever_over_a_stop(device, mu=0.3):
     """The breathing-delamination cantilever above, with a rigid stop 20 µm under the tip: balanced crack faces with
     friction and a rigid plane in one contact system."""
     b, mesh = delaminated_cantilever(mu)
     tip_bottom = np.flatnonzero((np.abs(mesh.points[:, 0] - 0.1) < 1e-9) & (np.abs(mesh.points[:, 2]) < 1e-9))
     b.add_node_set("tip_bottom", tip_bottom)
     b.add_rigid_plane("tip_bottom", point=(0, 0, -2e-5), normal=(0, 0, 1), name="stop")
-    return b.finalize("cpu")
+    return b.finalize(device)
 
 
-def test_fused_increment_equals_launch_per_phase():
+def test_fused_increment_equals_launch_per_phase(device):
     """The one-launch contact increment (the CPU default) and the launch-per-phase path (the GPU default) run the
     same functions in the same order: same displacements, energies and contact histories to float32 round-off,
-    same iteration counts."""
+    same iteration counts (on the CPU, where both run serially; on a GPU the atomic sums of the two paths may round
+    differently and tip a pass count, so there the agreement is to round-off only)."""
     results = {}
     for fused in (True, False):
-        sim = wc.Simulation(delaminated_cantilever_over_a_stop(), history_sets=["tip"], energy_interval=1e-5)
+        sim = wc.Simulation(delaminated_cantilever_over_a_stop(device), history_sets=["tip"], energy_interval=1e-5)
         sim.solver.contact.fused = fused
         results[fused] = (sim.run(t_end=4e-4), sim.state.u.numpy().copy())
     (fused, u_fused), (launched, u_launched) = results[True], results[False]
@@ -292,8 +308,9 @@ def test_fused_increment_equals_launch_per_phase():
     assert np.abs(u_fused - u_launched).max() <= 1e-5 * np.abs(u_launched).max()
     tip_f, tip_l = fused.history["tip"]["u"], launched.history["tip"]["u"]
     assert np.abs(tip_f - tip_l).max() <= 1e-5 * np.abs(tip_l).max()
-    np.testing.assert_array_equal(fused.contact["active"], launched.contact["active"])
-    np.testing.assert_array_equal(fused.contact["iterations"], launched.contact["iterations"])
+    if device == "cpu":
+        np.testing.assert_array_equal(fused.contact["active"], launched.contact["active"])
+        np.testing.assert_array_equal(fused.contact["iterations"], launched.contact["iterations"])
     fn_f, fn_l = fused.contact["normal_force_N"], launched.contact["normal_force_N"]
     assert np.abs(fn_f - fn_l).max() <= 1e-4 * np.abs(fn_l).max()
     for key in ("contact_dissipated_J", "friction_dissipated_J"):
@@ -301,7 +318,7 @@ def test_fused_increment_equals_launch_per_phase():
     assert fused.max_penetration < GAP_TOL * 0.0025 and launched.max_penetration < GAP_TOL * 0.0025
 
 
-def sliding_layers(sliding="finite"):
+def sliding_layers(device, sliding="finite"):
     """A 10 mm layer sliding at 20 m/s over another along a crack of 20 × 2 faces of 10 mm: the candidate search
     goes stale (half the skin) every ~0.15 ms, so captured runs must rebuild between them."""
     mesh = box_mesh(0.2, 0.02, [Layer(0.01, 1, "lower", STEEL), Layer(0.01, 1, "upper", STEEL)], 20, 2)
@@ -311,18 +328,19 @@ def sliding_layers(sliding="finite"):
     b.add_node_set("top", np.flatnonzero(mesh.points[:, 2] > 0.02 - 1e-12))
     b.set_initial_velocity((20.0, 0.0, -0.5), nodes=upper)
     b.add_crack_contact(crack, mu=0.1, sliding=sliding)
-    return b.finalize("cpu")
+    return b.finalize(device)
 
 
 @pytest.mark.parametrize("case", ["stop", "sliding"])
-def test_captured_contact_increments_equal_stepping(case):
+def test_captured_contact_increments_equal_stepping(case, device):
     """Kinematic contact in captured runs of increments (the one-launch form, no host in between; candidates
-    rebuilt between runs when due) gives the same run as stepping one by one."""
+    rebuilt between runs when due) gives the same run as stepping one by one: the same active counts on the CPU
+    (serial, so both runs sum in one order), the same state to float32 round-off on any device."""
     build, t_end, hist = {"stop": (delaminated_cantilever_over_a_stop, 4e-4, ["tip"]),
                           "sliding": (sliding_layers, 2e-3, ["top"])}[case]
     runs = {}
     for graphs in (True, False):
-        sim = wc.Simulation(build(), history_sets=hist, history_interval=5e-6, energy_interval=2e-5,
+        sim = wc.Simulation(build(device), history_sets=hist, history_interval=5e-6, energy_interval=2e-5,
                             graphs=graphs, progress=False)
         result = sim.run(t_end=t_end)
         runs[graphs] = (result, sim.state.u.numpy().copy(), sim.solver.contact.rebuilds)
@@ -334,19 +352,20 @@ def test_captured_contact_increments_equal_stepping(case):
     assert np.abs(ug - us).max() <= 1e-6 * np.abs(us).max()
     np.testing.assert_allclose(rg.history[hist[0]]["u"], rs.history[hist[0]]["u"], rtol=0,
                                atol=1e-6 * np.abs(us).max())
-    np.testing.assert_array_equal(rg.contact["active"], rs.contact["active"])
+    if device == "cpu":
+        np.testing.assert_array_equal(rg.contact["active"], rs.contact["active"])
     assert rg.max_penetration == pytest.approx(rs.max_penetration, rel=1e-3, abs=1e-15)
     assert rg.contact_stats["nonconverged"] == rs.contact_stats["nonconverged"]
     assert rg.energy_balance_error == pytest.approx(rs.energy_balance_error, rel=1e-3, abs=1e-9)
 
 
-def test_small_sliding_follows_finite_sliding_and_warns_when_it_slides():
+def test_small_sliding_follows_finite_sliding_and_warns_when_it_slides(device):
     """sliding='small' (pairs of the first increment kept): on the breathing delamination it gives the
     finite-sliding response to 1e-3 of the tip amplitude with the gap closed to tolerance; layers that slide
     a face size get a warning and a count, not silence."""
     tips = {}
     for sliding in ("finite", "small"):
-        sim = wc.Simulation(delaminated_cantilever(sliding=sliding)[0].finalize("cpu"), history_sets=["tip"], history_interval=2e-6, energy_interval=1e-5,
+        sim = wc.Simulation(delaminated_cantilever(sliding=sliding)[0].finalize(device), history_sets=["tip"], history_interval=2e-6, energy_interval=1e-5,
                             progress=False)
         result = sim.run(t_end=1.5e-3)
         assert result.contact["active"].max() > 0
@@ -357,9 +376,9 @@ def test_small_sliding_follows_finite_sliding_and_warns_when_it_slides():
     assert np.abs(tips["small"] - tips["finite"]).max() <= 1e-3 * np.abs(tips["finite"]).max()
 
 
-def test_small_sliding_beyond_its_limit_is_reported(caplog):
+def test_small_sliding_beyond_its_limit_is_reported(caplog, device):
     """Layers sliding 20 mm (two face sizes) with sliding='small': a warning and a count, not silence."""
-    sim = wc.Simulation(sliding_layers("small"), history_interval=5e-6, progress=False)
+    sim = wc.Simulation(sliding_layers(device, "small"), history_interval=5e-6, progress=False)
     with caplog.at_level("WARNING", logger="warpcrack.contact"):
         result = sim.run(t_end=1e-3)
     assert result.contact_stats["small_sliding_exceeded"] > 0
@@ -369,9 +388,10 @@ def test_small_sliding_beyond_its_limit_is_reported(caplog):
 @pytest.mark.parametrize("case", ["breathing", "sliding-small"])
 def test_device_readback_path_equals_host_views(case):
     """On a GPU the contact statistics come back as copies (no host views): that path, forced on the CPU, runs the
-    same increments, captured runs and small-sliding bookkeeping as the views the CPU uses."""
+    same increments, captured runs and small-sliding bookkeeping as the views the CPU uses. CPU only: host views
+    of device memory exist only there, and the bit-for-bit comparison needs the CPU's serial sums."""
     build = {"breathing": lambda: delaminated_cantilever()[0].finalize("cpu"),
-             "sliding-small": lambda: sliding_layers("small")}[case]
+             "sliding-small": lambda: sliding_layers("cpu", "small")}[case]
     runs = []
     for views in (True, False):
         sim = wc.Simulation(build(), history_interval=5e-6, energy_interval=2e-5, progress=False)
@@ -383,7 +403,7 @@ def test_device_readback_path_equals_host_views(case):
     assert runs[0][1] == runs[1][1] and runs[0][2] == runs[1][2]
 
 
-def test_mirror_pairs_converge_on_the_bending_sandwich():
+def test_mirror_pairs_converge_on_the_bending_sandwich(device):
     """Balanced weighting on the headline sandwich (small sliding): a constraint and its mirror take one normal, so
     two faces bent to 0.04–0.1° apart do not stall the passes — with a normal each, increments 3823 and 4102 of
     this run stopped at the 50-pass cap with the residual flat at 1.3–1.6e-6 of the face size."""
@@ -391,7 +411,7 @@ def test_mirror_pairs_converge_on_the_bending_sandwich():
 
     scene = load_scene(os.path.join(ROOT, "examples", "scenes", "sandwich_delamination.toml"))
     assert scene.data["contact"]["sliding"] == "small"
-    sim = wc.Simulation(build_scene(scene).model, history_sets=["sensor_tip"], history_interval=2e-5,
+    sim = wc.Simulation(build_scene(scene, device=device).model, history_sets=["sensor_tip"], history_interval=2e-5,
                         energy_interval=1e-4, progress=False)
     result = sim.run(t_end=1.6e-3)
     assert result.contact["active"].max() > 0

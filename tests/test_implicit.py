@@ -10,21 +10,21 @@ import pytest
 
 import warpcrack as wc
 from warpcrack.implicit import ActiveSetError, ImplicitSimulation
+from warpcrack.verification import bar_impact
+from conftest import STEEL, beam_builder
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "examples"))
-
-import bar_impact  # noqa: E402
-import cantilever  # noqa: E402
 
 AGREEMENT = 1e-3  # implicit vs explicit tip history, same mesh, smooth pulse: max difference / max amplitude
 
 
 @pytest.mark.parametrize("factor", [1, 10])
-def test_contact_free_cantilever_agrees_with_explicit(factor):
+def test_contact_free_cantilever_agrees_with_explicit(factor, device):
     """Same mesh, same loads: the Newmark and central-difference tip histories agree to 1e-3 of the amplitude
     (Δt_implicit = 1× and 10× the explicit step); Newmark's energy balance closes to round-off."""
-    model, _ = cantilever.build_model("hex8i", (30, 2, 2), "cpu", pulse_s=1e-3)
+    builder, _ = beam_builder("hex8i", n=(30, 2, 2))  # the cantilever of examples/cantilever.py
+    builder.add_nodal_load("tip", total_force=(0.0, 0.0, -100.0), amplitude=wc.HalfSine(1e-3))
+    model = builder.finalize(device)
     ex = wc.Simulation(model, history_sets=["tip"], history_interval=1e-5).run(t_end=0.01)
     im = ImplicitSimulation(model, dt=factor * ex.dt, history_sets=["tip"], history_interval=1e-5).run(t_end=0.01)
     a = ex.history["tip"]["u"][:, 2]
@@ -33,10 +33,10 @@ def test_contact_free_cantilever_agrees_with_explicit(factor):
     assert im.energy_balance_error < 1e-8
 
 
-def test_damped_balance_and_rigid_wall_constraint():
+def test_damped_balance_and_rigid_wall_constraint(device):
     """With Rayleigh damping the trapezoidal energy identity still closes; against the wall the active set keeps
     every node out of the plane (δ ≤ tolerance) and the contact force only pushes."""
-    model = bar_impact.build_model(nx=50)
+    model = bar_impact.build_model(nx=50, device=device)
     sim = ImplicitSimulation(model, dt=model.stable_dt)
     r = sim.run(t_end=4e-5)  # the first 20 µs of contact
     assert r.contact["active"].max() > 0
@@ -46,29 +46,29 @@ def test_damped_balance_and_rigid_wall_constraint():
     assert r.contact_stats["unsettled_steps"] == 0
 
 
-def test_lagrange_contact_injects_energy_and_is_stopped():
+def test_lagrange_contact_injects_energy_and_is_stopped(device):
     """On the bar impact the trapezoidal rule with Lagrange multipliers lets the contact forces do positive work
     when nodes release (the chatter the study saw): the stored energy passes 10× what was put in and the run is
     stopped with that diagnosis instead of running on to overflow."""
-    model = bar_impact.build_model(nx=50)
+    model = bar_impact.build_model(nx=50, device=device)
     with pytest.raises(wc.DivergenceError, match="energy injected by the Lagrange-multiplier"):
         ImplicitSimulation(model, dt=model.stable_dt).run(t_end=1.2e-4)
     from warpcrack.mesh import Layer, box_mesh
 
-    mesh = box_mesh(0.3, 0.02, [Layer(0.01, 1, "s", cantilever.STEEL)], 15, 1)
+    mesh = box_mesh(0.3, 0.02, [Layer(0.01, 1, "s", wc.Isotropic(**STEEL, name="steel"))], 15, 1)
     b = mesh.to_builder(element="hex8i")
     b.fix("clamp")
     b.add_nodal_load("tip", total_force=(0, 0, -100.0), amplitude=wc.HalfSine(1e-4))
     b.set_rayleigh_damping(alpha=50.0, beta=1e-6)
-    damped = ImplicitSimulation(b.finalize("cpu"), dt=2e-6).run(t_end=0.01)
+    damped = ImplicitSimulation(b.finalize(device), dt=2e-6).run(t_end=0.01)
     assert damped.energy["damping_dissipated_J"][-1] > 0
     assert damped.energy_balance_error < 1e-8
 
 
-def test_unsettled_active_set_is_reported_not_silent(tmp_path):
+def test_unsettled_active_set_is_reported_not_silent(tmp_path, device):
     """With a one-iteration cap the bar's active set cannot settle: the run stops with the step and time, and the
     outputs written so far stay on disk."""
-    model = bar_impact.build_model(nx=50)
+    model = bar_impact.build_model(nx=50, device=device)
     sim = ImplicitSimulation(model, dt=model.stable_dt, max_active_set_iterations=1, output_dir=str(tmp_path))
     with pytest.raises(ActiveSetError, match=r"did not settle in 1 iterations at step \d+, t = "):
         sim.run(t_end=4e-5)
@@ -78,8 +78,8 @@ def test_unsettled_active_set_is_reported_not_silent(tmp_path):
     assert r.contact_stats["unsettled_steps"] > 0
 
 
-def test_friction_is_refused():
-    mesh_model = bar_impact.build_model(nx=10)
+def test_friction_is_refused(device):
+    mesh_model = bar_impact.build_model(nx=10, device=device)
     mesh_model.contacts[0] = type(mesh_model.contacts[0])(**{**mesh_model.contacts[0].__dict__,
                                                              "settings": wc.ContactSettings(mu=0.3)})
     with pytest.raises(ValueError, match="frictionless"):

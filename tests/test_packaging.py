@@ -29,15 +29,20 @@ def test_wheel_ships_kernels_as_subpackage(tmp_path):
     wheel = next(wheel_dir.glob("warpcrack-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
     assert "warpcrack/kernels/hex8r.py" in names and "warpcrack/kernels/integrate.py" in names
+    assert "warpcrack/verification/bar_impact.py" in names
     assert not any(n.startswith("kernels/") for n in names)
     site = tmp_path / "site"
     proc = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site),
                            str(wheel)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    code = "import warpcrack.kernels.integrate as k, warpcrack; print(k.__file__)"
+    # The wheel's copy must win over this checkout's editable install: PYTHONPATH comes before every
+    # site-packages entry (and setuptools' editable finder is appended after the path finder), and the paths printed
+    # below prove which copy was imported. The interpreter keeps its own site, so numpy and warp resolve wherever
+    # this environment has them (a venv with or without system site packages, or the system interpreter).
+    code = "import warpcrack.kernels.integrate as k, warpcrack; print(k.__file__); print(warpcrack.__file__)"
     env = dict(os.environ, PYTHONPATH=str(site))
-    out = subprocess.run([sys.executable, "-S", "-c", f"import sys; sys.path[:0] = [{str(site)!r}] + "
-                          f"[p for p in __import__('site').getsitepackages()]; " + code],
-                         capture_output=True, text=True, cwd=str(tmp_path), env=env, timeout=120)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=str(tmp_path), env=env,
+                         timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.strip().startswith(str(site))
+    kernels_file, package_file = out.stdout.split()
+    assert kernels_file.startswith(str(site)) and package_file.startswith(str(site))
