@@ -12,7 +12,7 @@ DEVICES = ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
 STEEL = dict(E=210e9, nu=0.3, rho=7850.0)
 
 
-@pytest.fixture(params=DEVICES)
+@pytest.fixture(params=DEVICES, scope="session")  # session scope: hypothesis tests may take it too
 def device(request):
     return request.param
 

@@ -40,7 +40,7 @@ def test_throughput_quick_writes_records(tmp_path):
         missing = [k for k in RECORD_KEYS if k not in rec]
         assert not missing, f"record {rec.get('mesh')} lacks {missing}"
         assert rec["element"] == "hex8r"
-        assert rec["device"] == "cpu"
+        assert rec["device"] == "cpu"  # the benchmark's default device
         for key in NUMBER_KEYS:
             value = rec[key]
             assert isinstance(value, (int, float)) and math.isfinite(value) and value > 0, (key, value)
@@ -53,13 +53,13 @@ def test_throughput_quick_writes_records(tmp_path):
     assert "60x4x2" in proc.stdout and "overhead" in proc.stdout
 
 
-def test_baseline_stiffness_is_warpcrack_modal():
+def test_baseline_stiffness_is_warpcrack_modal(device):
     """The baseline's chunked K_ff equals assemble_stiffness(model)[free][:, free], chunk boundaries included."""
     from warpcrack.modal import assemble_stiffness, free_dofs
 
     bench = _load_benchmark()
     for kind in ("hex8r", "tet4"):
-        model = bench.build_model(kind, 0.04, 0.01, 0.01, (4, 2, 1), "cpu")
+        model = bench.build_model(kind, 0.04, 0.01, 0.01, (4, 2, 1), device)
         free = free_dofs(model)
         expected = assemble_stiffness(model)[free][:, free].astype(np.float32)
         got = bench.assemble_free_stiffness(model, chunk=3)

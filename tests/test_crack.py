@@ -232,14 +232,14 @@ def test_bent_face_region():
     assert np.allclose(mesh.points[crack.front_nodes, 0], 2.0)
 
 
-def test_split_mesh_builds_with_the_same_mass(beam):
+def test_split_mesh_builds_with_the_same_mass(beam, device):
     new, crack = split_crack(beam, PlaneRegion.box("z", Z_CRACK, x=(4.0, LENGTH)))
     kind = "hex8i" if beam.cell_type == "hexahedron" else "tet4"
     materials = {name: MATERIAL for name in beam.layer_names}
-    intact = beam.to_builder(element=kind, materials=materials).finalize("cpu")
+    intact = beam.to_builder(element=kind, materials=materials).finalize(device)
     builder = new.to_builder(element=kind, materials=materials)
     builder.fix("clamp")
-    cracked = builder.finalize("cpu")
+    cracked = builder.finalize(device)
     assert cracked.node_count == beam.node_count + crack.twins.shape[0]
     assert cracked.total_mass() == pytest.approx(intact.total_mass(), rel=MASS_RTOL)
     assert cracked.total_mass() == pytest.approx(MATERIAL.rho * LENGTH * WIDTH * 3.0, rel=MASS_RTOL)

@@ -16,12 +16,12 @@ DRIFT_TOL = 1e-3  # rung 8: < 0.1 % of the peak energy
 
 
 @pytest.mark.parametrize("kind", ALL_KINDS)
-def test_bounded_at_095_of_reported_step(kind):
+def test_bounded_at_095_of_reported_step(kind, device):
     """Rung 4: 1e5 undamped steps at 0.95 × the reported Δt from random initial velocities stay bounded."""
     builder, mesh = beam_builder(kind, n=(3, 1, 1), size=(0.03, 0.01, 0.01))
     rng = np.random.default_rng(3)
     builder.set_initial_velocity(rng.normal(size=(mesh.points.shape[0], 3)))
-    model = builder.finalize("cpu")
+    model = builder.finalize(device)
     sim = wc.Simulation(model, safety=0.95, check_interval=50, energy_interval=model.stable_dt * 0.95 * 1000)
     result = sim.run(steps=100_000)
     e = result.energy
@@ -31,12 +31,12 @@ def test_bounded_at_095_of_reported_step(kind):
 
 
 @pytest.mark.parametrize("kind", ["hex8r", "hex8i", "tet4"])
-def test_forced_unstable_step_is_caught(kind, tmp_path):
+def test_forced_unstable_step_is_caught(kind, tmp_path, device):
     """Rung 4: Δt = 1.1 × the true critical step (λ_max of the assembled system) stops with a clear error
     within 100 steps, and the outputs written so far hold no NaN."""
     builder, mesh = beam_builder(kind, n=(4, 1, 2), size=(0.04, 0.01, 0.01))
     builder.add_nodal_load("tip", total_force=(0, 0, -10.0), amplitude=wc.HalfSine(2e-6))
-    model = builder.finalize("cpu")
+    model = builder.finalize(device)
     dt_crit = critical_time_step(model)
     assert model.stable_dt <= dt_crit
     with pytest.raises(wc.TimeStepError, match="above the stable step"):
@@ -52,7 +52,7 @@ def test_forced_unstable_step_is_caught(kind, tmp_path):
 
 
 @pytest.mark.parametrize("constrained", [False, True], ids=["free-lateral", "laterally-constrained"])
-def test_bar_wave_arrival(constrained):
+def test_bar_wave_arrival(constrained, device):
     """Rung 5: a velocity step at one end of a bar arrives at x after x/c (c bar or c_p constrained)."""
     steel = wc.Isotropic(210e9, 0.3, 7850.0, name="steel")
     builder, mesh = beam_builder("hex8i", n=(100, 1, 1), size=(1.0, 0.01, 0.01), material=steel, clamp=False)
@@ -62,7 +62,7 @@ def test_bar_wave_arrival(constrained):
     builder.prescribe_velocity("xmin", (v0, 0, 0), dofs="x")
     if constrained:
         builder.fix(np.arange(x.size), dofs="yz")
-    model = builder.finalize("cpu")
+    model = builder.finalize(device)
     lam, mu = steel.lame
     c = np.sqrt((lam + 2 * mu) / steel.rho) if constrained else steel.bar_wave_speed()
     sim = wc.Simulation(model, history_sets=["mid"])
@@ -73,11 +73,11 @@ def test_bar_wave_arrival(constrained):
     assert t_half == pytest.approx(0.5 / c, rel=0.02)
 
 
-def test_free_vibration_energy_drift_1e5_steps():
+def test_free_vibration_energy_drift_1e5_steps(device):
     """Rung 8: undamped free vibration after a tip pulse, 1e5 steps: |ΔE_total| < 0.1 % of the peak energy."""
     builder, _ = beam_builder("hex8r", n=(8, 1, 2), size=(0.08, 0.01, 0.01))
     builder.add_nodal_load("tip", total_force=(0, 0, -50.0), amplitude=wc.HalfSine(5e-6))
-    model = builder.finalize("cpu")
+    model = builder.finalize(device)
     sim = wc.Simulation(model, energy_interval=1e-4)
     result = sim.run(steps=100_000)
     e = result.energy
@@ -87,16 +87,16 @@ def test_free_vibration_energy_drift_1e5_steps():
     assert result.energy_balance_error < DRIFT_TOL
 
 
-def test_first_mode_rayleigh_decay():
+def test_first_mode_rayleigh_decay(device):
     """Rayleigh damping: a pure first mode decays as E ∝ exp(−(α + βω²) t), dissipation closes the balance."""
     builder, mesh = beam_builder("hex8i", n=(10, 1, 2), size=(0.1, 0.01, 0.01))
-    model0 = builder.finalize("cpu")
+    model0 = builder.finalize(device)
     modal = modal_analysis(model0, modes=1)
     omega = modal.omega[0]
     alpha, beta = 20.0, 2e-7
     builder.set_initial_velocity(modal.shapes[0] * 0.1 / np.abs(modal.shapes[0]).max())
     builder.set_rayleigh_damping(alpha=alpha, beta=beta)
-    model = builder.finalize("cpu")
+    model = builder.finalize(device)
     periods = 6
     sim = wc.Simulation(model, energy_interval=(2 * np.pi / omega) / 50)
     result = sim.run(t_end=periods * 2 * np.pi / omega)
@@ -111,12 +111,12 @@ def test_first_mode_rayleigh_decay():
     assert e["damping_dissipated_J"][-1] > 0.5 * stored[0] * (1 - np.exp(-rate * t[-1]))
 
 
-def test_gravity_free_fall_is_exact():
+def test_gravity_free_fall_is_exact(device):
     """Central differences integrate constant acceleration exactly: u = ½ g t² on an unconstrained body."""
     builder, _ = beam_builder("hex8r", n=(2, 1, 1), size=(0.02, 0.01, 0.01), clamp=False)
     builder.set_gravity((0, 0, -9.81))
     with pytest.warns(UserWarning, match="no constrained dof"):
-        model = builder.finalize("cpu")
+        model = builder.finalize(device)
     sim = wc.Simulation(model, history_sets=["tip"])
     result = sim.run(steps=400)
     h = result.history["tip"]
@@ -124,11 +124,11 @@ def test_gravity_free_fall_is_exact():
     assert result.energy_balance_error < 1e-4
 
 
-def test_prescribed_velocity_and_reaction_work():
+def test_prescribed_velocity_and_reaction_work(device):
     """A prescribed end velocity moves its nodes at v t; the reaction's work enters W_ext and the balance."""
     builder, _ = beam_builder("hex8i", n=(10, 1, 1), size=(0.1, 0.01, 0.01))
     builder.prescribe_velocity("tip", (0.05, 0, 0), dofs="x", amplitude=wc.SmoothStep(0.0, 2e-5))
-    model = builder.finalize("cpu")
+    model = builder.finalize(device)
     sim = wc.Simulation(model, history_sets=["tip"], energy_interval=1e-6)
     result = sim.run(t_end=1e-4)
     h = result.history["tip"]
@@ -152,27 +152,27 @@ def _eval_amplitudes(times: wp.array(dtype=wp.float64), amp_kind: wp.array(dtype
     out[k, i] = amplitude_value(k, times[i], amp_kind, amp_params, table_t, table_v)
 
 
-def test_device_amplitudes_match_host():
+def test_device_amplitudes_match_host(device):
     """Every amplitude curve gives the same a(t) on the device as on the host."""
     builder, _ = beam_builder("hex8r", n=(1, 1, 1), size=(0.01, 0.01, 0.01))
     for amp in AMPLITUDES:
         builder.add_nodal_load("tip", force=(0, 0, 1.0), amplitude=amp)
-    model = builder.finalize("cpu")
+    model = builder.finalize(device)
     c = model.control
     times = np.linspace(-1e-3, 6e-3, 701)
-    out = wp.full((len(AMPLITUDES), times.size), np.nan, dtype=wp.float64)
-    wp.launch(_eval_amplitudes, dim=(times.size, len(AMPLITUDES)),
-              inputs=[wp.array(times, dtype=wp.float64), c.amp_kind, c.amp_params, c.table_t, c.table_v], outputs=[out])
+    out = wp.full((len(AMPLITUDES), times.size), np.nan, dtype=wp.float64, device=model.device)
+    wp.launch(_eval_amplitudes, dim=(times.size, len(AMPLITUDES)), device=model.device,
+              inputs=[wp.array(times, dtype=wp.float64, device=model.device), c.amp_kind, c.amp_params, c.table_t, c.table_v], outputs=[out])
     got = out.numpy()
     for k, amp in enumerate(c.amplitudes):
         np.testing.assert_allclose(got[k], amp.evaluate(times), atol=1e-12)
 
 
-def test_history_and_energy_files_written_as_the_run_goes(tmp_path):
+def test_history_and_energy_files_written_as_the_run_goes(tmp_path, device):
     """Histories and energies are on disk with units in the header, one row per sampling time."""
     builder, _ = beam_builder("hex8r", n=(4, 1, 1), size=(0.04, 0.01, 0.01))
     builder.add_nodal_load("tip", total_force=(0, 0, -1.0), amplitude=wc.HalfSine(1e-5))
-    model = builder.finalize("cpu")
+    model = builder.finalize(device)
     dt = 0.9 * model.stable_dt
     sim = wc.Simulation(model, history_sets=["tip", "clamp"], history_interval=10 * dt, energy_interval=50 * dt,
                         output_dir=str(tmp_path))
@@ -190,7 +190,7 @@ def test_history_and_energy_files_written_as_the_run_goes(tmp_path):
     assert energy.shape[0] == 20 and energy.shape[1] == 11
 
 
-def split_update_model(damped: bool, contact: str | None):
+def split_update_model(damped: bool, contact: str | None, device):
     """A clamped hex8i beam with a tip load, a ramped prescribed velocity on the mid-span nodes, a uniform v_0 and
     (optionally) Rayleigh damping, a delamination with kinematic or penalty contact."""
     builder, mesh = beam_builder("hex8i", n=(16, 1, 4), size=(0.1, 0.01, 0.008))
@@ -206,14 +206,14 @@ def split_update_model(damped: bool, contact: str | None):
     builder.set_initial_velocity((0.0, 0.0, 0.3))
     if damped:
         builder.set_rayleigh_damping(alpha=50.0, beta=2e-8)
-    return builder.finalize("cpu")
+    return builder.finalize(device)
 
 
 FIELDS = ("u", "v_half", "a", "w_ext", "w_damp", "w_contact", "w_friction")
 
 
-def run_update(damped, contact, energy: bool, steps: int) -> dict:
-    sim = wc.Simulation(split_update_model(damped, contact))
+def run_update(damped, contact, energy: bool, steps: int, device) -> dict:
+    sim = wc.Simulation(split_update_model(damped, contact, device))
     solver = sim.solver
     assert len(solver._steps[False][1]) == 2 and len(solver._steps[True][1]) == 1  # split / general update
     for _ in range(steps):
@@ -224,18 +224,18 @@ def run_update(damped, contact, energy: bool, steps: int) -> dict:
 
 @pytest.mark.parametrize("damped,contact", [(True, None), (False, "kinematic"), (True, "kinematic"),
                                             (False, "penalty")])
-def test_split_nodal_update_equals_general_update(damped, contact):
+def test_split_nodal_update_equals_general_update(damped, contact, device):
     """Steps without energy bookkeeping prepare the loaded/prescribed nodes and then run one branch-free update
     over all nodes (DESIGN §2.4); the general per-node update (energy steps) must give the same state and work.
 
     After two increments (the first one included) every field agrees to float32 round-off. Over 300 the round-off
     of the two orders of operations drifts apart in the highest modes, which velocities and accelerations carry
     most (×ωΔt, ×ω²Δt²): there the displacements and the total work of each kind are compared."""
-    split, general = run_update(damped, contact, False, 2), run_update(damped, contact, True, 2)
+    split, general = run_update(damped, contact, False, 2, device), run_update(damped, contact, True, 2, device)
     for key in FIELDS:
         ref = general[key]
         assert np.abs(split[key] - ref).max() <= 1e-6 * max(np.abs(ref).max(), 1e-30), key
-    split, general = run_update(damped, contact, False, 300), run_update(damped, contact, True, 300)
+    split, general = run_update(damped, contact, False, 300, device), run_update(damped, contact, True, 300, device)
     assert np.abs(split["u"] - general["u"]).max() <= 1e-5 * np.abs(general["u"]).max()
     for key in ("w_ext", "w_damp", "w_contact", "w_friction"):
         total = general[key].sum()
@@ -245,11 +245,13 @@ def test_split_nodal_update_equals_general_update(damped, contact):
 
 def test_captured_plain_steps_equal_stepping(tmp_path):
     """Plain steps replayed from captured graphs (DESIGN §2.4) give the same run, bit for bit: displacements,
-    history, energy rows and a checkpoint taken between graphs."""
+    history, energy rows and a checkpoint taken between graphs. CPU only: bit for bit needs the CPU's serial
+    element-force scatter (on a GPU the atomic sums round in a different order each run; the CUDA graph replay is
+    checked to float32 tolerance in test_devices.py)."""
     runs = {}
     for graphs in (True, False):
         out = tmp_path / f"graphs_{graphs}"
-        sim = wc.Simulation(split_update_model(True, None), output_dir=str(out), graphs=graphs, history_sets=["tip"],
+        sim = wc.Simulation(split_update_model(True, None, "cpu"), output_dir=str(out), graphs=graphs, history_sets=["tip"],
                             history_interval=2e-6, energy_interval=1e-5, checkpoint_interval=2.1e-5,
                             progress=False)
         result = sim.run(steps=700)

@@ -54,11 +54,11 @@ def fix_orientation(pts, tets):
     return tets
 
 
-def build(kind, pts, conn, material=STEEL):
+def build(kind, pts, conn, device, material=STEEL):
     b = wc.ModelBuilder()
     b.add_nodes(pts)
     b.add_elements(kind, conn, material)
-    return b.finalize("cpu")
+    return b.finalize(device)
 
 
 def patch_mesh(kind):
@@ -70,12 +70,12 @@ def patch_mesh(kind):
 
 @pytest.mark.parametrize("kind", HEX_KINDS + ["tet4"])
 @pytest.mark.parametrize("material", [STEEL, PLY], ids=["isotropic", "orthotropic"])
-def test_patch_test_linear_field(kind, material):
+def test_patch_test_linear_field(kind, material, device):
     """Rung 1: u = A x gives zero force at the interior node and the exact strain energy ½ σ:ε V."""
     pts, conn = patch_mesh(kind)
     A = np.array([[1.0, 0.4, -0.2], [0.3, -0.5, 0.6], [-0.1, 0.2, 0.8]]) * 1e-4
     u = pts @ A.T
-    model = build(kind, pts, conn, material)
+    model = build(kind, pts, conn, device, material)
     f, _ = internal_force(model, u)
     eps = 0.5 * (A + A.T)
     ev = np.array([eps[0, 0], eps[1, 1], eps[2, 2], 2 * eps[1, 2], 2 * eps[2, 0], 2 * eps[0, 1]])
@@ -93,10 +93,10 @@ def test_patch_test_linear_field(kind, material):
 
 
 @pytest.mark.parametrize("kind", HEX_KINDS + ["tet4"])
-def test_rigid_body_motion_gives_no_force(kind):
+def test_rigid_body_motion_gives_no_force(kind, device):
     """Rung 2: translation and a small rotation produce zero internal force (float32 scale)."""
     pts, conn = patch_mesh(kind)
-    model = build(kind, pts, conn)
+    model = build(kind, pts, conn, device)
     theta = np.array([1e-4, -2e-4, 3e-4])
     W = np.array([[0, -theta[2], theta[1]], [theta[2], 0, -theta[0]], [-theta[1], theta[0], 0]])
     u = (pts - pts.mean(axis=0)) @ W.T + np.array([1e-3, -2e-3, 5e-4])
@@ -143,7 +143,7 @@ def test_hex8r_hourglass_modes():
 
 
 @pytest.mark.parametrize("kind", HEX_KINDS + ["tet4"])
-def test_lumped_mass_sums_to_rho_v(kind):
+def test_lumped_mass_sums_to_rho_v(kind, device):
     """Rung 3: lumped mass sums to ρV per element and for the mesh."""
     pts, conn = patch_mesh(kind)
     m_e = el.lumped_mass(kind, pts[conn], STEEL.rho)
@@ -152,27 +152,27 @@ def test_lumped_mass_sums_to_rho_v(kind):
     else:
         V = el.hex8_volume_and_mean_gradient(pts[conn])[0]
     np.testing.assert_allclose(m_e.sum(axis=1), STEEL.rho * V, rtol=1e-12)
-    model = build(kind, pts, conn)
+    model = build(kind, pts, conn, device)
     np.testing.assert_allclose(model.total_mass(), STEEL.rho * V.sum(), rtol=1e-12)
 
 
-def test_hex8r_unit_cube_stable_step():
+def test_hex8r_unit_cube_stable_step(device):
     """Rung 4: unit cube hex8r Δt_e = h/(√3 c_d), and it is the model's critical step."""
     h = 1.0
     pts = el.hex8_reference_nodes() * 0.5 * h + 0.5 * h
-    model = build("hex8r", pts, np.arange(8)[None])
+    model = build("hex8r", pts, np.arange(8)[None], device)
     expected = h / (np.sqrt(3.0) * STEEL.dilatational_wave_speed())
     assert model.stable_dt == pytest.approx(expected, rel=1e-12)
     assert model.critical_element == 0
 
 
 @pytest.mark.parametrize("kind", FULL_RANK_KINDS)
-def test_element_step_bounds_assembled_system(kind):
+def test_element_step_bounds_assembled_system(kind, device):
     """The element-wise estimate never exceeds the true critical step 2/ω_max of the assembled system."""
     from warpcrack.modal import critical_time_step
 
     pts, conn = patch_mesh(kind)
-    model = build(kind, pts, conn)
+    model = build(kind, pts, conn, device)
     assert model.stable_dt <= critical_time_step(model) * (1 + 1e-9)
 
 
@@ -222,7 +222,7 @@ def general_hex8r_force(model, u, v):
 @pytest.mark.parametrize("material,hourglass,damped", [(STEEL, "stiffness", False), (STEEL, "viscous", True),
                                                         (PLY, "stiffness", True), (PLY, "viscous", False)],
                          ids=["iso-stiffness", "iso-viscous-damped", "ortho-stiffness-damped", "ortho-viscous"])
-def test_hex8r_parallelepiped_path_matches_general_and_stiffness(material, hourglass, damped, sheared):
+def test_hex8r_parallelepiped_path_matches_general_and_stiffness(material, hourglass, damped, sheared, device):
     """The butterfly kernels for parallelepipeds and axis-aligned boxes (DESIGN §2.4 specialisations) give the
     general path's f_int and f_damp, and f_int = K_e u from the float64 element stiffness."""
     pts, conn = graded_parallelepiped_mesh(sheared=sheared)
@@ -235,7 +235,7 @@ def test_hex8r_parallelepiped_path_matches_general_and_stiffness(material, hourg
     if damped:
         b.set_rayleigh_damping(beta=1e-6)
         b.set_bulk_viscosity(0.06)
-    model = b.finalize("cpu")
+    model = b.finalize(device)
     blk = model.blocks[0]
     assert blk.parallelepiped and blk.axis_aligned == (not sheared) and np.unique(blk.elem_shape).size == 12
     rng = np.random.default_rng(7)
@@ -255,13 +255,13 @@ def test_hex8r_parallelepiped_path_matches_general_and_stiffness(material, hourg
         assert np.abs(f - f_K).max() < FORCE_RTOL * np.abs(f_K).max()
 
 
-def test_hex8r_parallelepiped_detection():
+def test_hex8r_parallelepiped_detection(device):
     """Graded, sheared, rotated boxes take the butterfly path; a distorted mesh does not."""
     pts, conn = graded_parallelepiped_mesh()
-    blk = build("hex8r", pts, conn).blocks[0]
+    blk = build("hex8r", pts, conn, device).blocks[0]
     assert blk.parallelepiped and not blk.axis_aligned
-    blk = build("hex8r", *graded_parallelepiped_mesh(sheared=False)).blocks[0]
+    blk = build("hex8r", *graded_parallelepiped_mesh(sheared=False), device).blocks[0]
     assert blk.parallelepiped and blk.axis_aligned
     pts, conn = distorted_cube_mesh()
-    assert not build("hex8r", pts, conn).blocks[0].parallelepiped
-    assert not build("hex8", *graded_parallelepiped_mesh()).blocks[0].parallelepiped  # hex8r only
+    assert not build("hex8r", pts, conn, device).blocks[0].parallelepiped
+    assert not build("hex8", *graded_parallelepiped_mesh(), device).blocks[0].parallelepiped  # hex8r only

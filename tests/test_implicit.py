@@ -86,7 +86,7 @@ def test_friction_is_refused(device):
         ImplicitSimulation(mesh_model)
 
 
-def test_scene_solver_implicit(tmp_path):
+def test_scene_solver_implicit(tmp_path, device):
     from warpcrack.runner import run_scene
     from warpcrack.scene import load_scene
 
@@ -94,7 +94,7 @@ def test_scene_solver_implicit(tmp_path):
     scene.data["time"]["solver"] = "implicit"
     scene.data["time"]["end"] = 1e-3
     scene.data["contact"]["mu"] = 0.0
-    summary = run_scene(scene, str(tmp_path / "imp"))
+    summary = run_scene(scene, str(tmp_path / "imp"), device=device)
     assert summary["solver"] == "implicit" and summary["steps"] > 0
     for f in summary["files"]:
         assert (tmp_path / "imp" / f).is_file()

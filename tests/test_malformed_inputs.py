@@ -4,7 +4,8 @@ and what to do; never a crash in numpy, a NaN run or silence.
 ``CASES`` is the one list of malformed inputs; ``benchmarks/malformed_inputs.py`` imports it and prints the message
 each one gives. A case is a function that builds the input with the public API and goes as far as the library
 lets it (usually ``finalize``); ``fragments`` are regular expressions that must all be found in the message: the
-first names what is wrong, the others where and what to do.
+first names what is wrong, the others where and what to do. The cases finalize on "cpu": each is refused by the
+host-side validation before anything reaches a device, and the benchmark calls them without a device.
 """
 
 from __future__ import annotations
@@ -633,18 +634,18 @@ def test_the_list_is_long_and_distinct():
         assert case.warning or case.error not in GENERIC or case.run is negative_friction, case.name
 
 
-def test_split_crack_twins_are_not_reported_as_unmerged_nodes():
+def test_split_crack_twins_are_not_reported_as_unmerged_nodes(device):
     mesh, crack = delamination()
     assert crack.twins.shape[0] > 0
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         b = mesh.to_builder()  # no contact: the twins come from the mesh
         b.fix("xmin")
-        b.finalize("cpu")
+        b.finalize(device)
         b = mesh.to_builder()
         b.fix("xmin")
         b.add_crack_contact(crack)  # coincident faces: no overclosure
-        b.finalize("cpu")
+        b.finalize(device)
     # a mesh split by two cracks in turn keeps the twins of both
     layers = [Layer(H, 1, name, STEEL) for name in ("bottom", "middle", "top")]
     once, lower = wc.split_crack(box_mesh(4 * H, 2 * H, layers, 4, 2),
@@ -653,19 +654,19 @@ def test_split_crack_twins_are_not_reported_as_unmerged_nodes():
     assert twice.twins.shape[0] == lower.twins.shape[0] + upper.twins.shape[0]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        twice.to_builder().finalize("cpu")
+        twice.to_builder().finalize(device)
 
 
-def test_declared_twins_silence_the_unmerged_warning():
+def test_declared_twins_silence_the_unmerged_warning(device):
     points, cells = grid(1)
     b = builder(np.vstack([points, points + [H, 0, 0]]), np.vstack([cells, cells + 8]))
     b.add_node_twins([[4, 8], [5, 9], [6, 10], [7, 11]])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        b.finalize("cpu")
+        b.finalize(device)
 
 
-def test_small_overclosure_and_distortion_are_accepted():
+def test_small_overclosure_and_distortion_are_accepted(device):
     mesh, crack = delamination()
     mesh.points[crack.twins[:, 1], 2] -= 1e-4 * H  # below the 1e-3 × face size threshold
     b = mesh.to_builder()
@@ -673,20 +674,20 @@ def test_small_overclosure_and_distortion_are_accepted():
     b.add_crack_contact(crack)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        b.finalize("cpu")
+        b.finalize(device)
     points, cells = grid(2)
     points = points.copy()
     points[cells[1, 6]] -= 0.5 * H  # strongly distorted but det J > 0 at every Gauss point
-    builder(points, cells).finalize("cpu")
+    builder(points, cells).finalize(device)
 
 
-def test_every_element_of_a_bad_shape_is_listed():
+def test_every_element_of_a_bad_shape_is_listed(device):
     # elements are checked per distinct shape; the message must still count and name every element
     points, cells = grid(4)
     cells = cells[:, [4, 5, 6, 7, 0, 1, 2, 3]]  # all four mirrored: one shape
     with pytest.raises(wc.ElementError, match=r"element 0, which is inverted.*4 element\(s\) like this, first ids "
                                               r"\[0, 1, 2, 3\]"):
-        builder(points, cells).finalize("cpu")
+        builder(points, cells).finalize(device)
 
 
 def test_benchmark_table_lists_every_case(tmp_path, capsys):

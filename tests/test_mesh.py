@@ -232,10 +232,10 @@ CFRP = Isotropic(60e9, 0.3, 1600.0, name="cfrp")
 
 
 @pytest.mark.parametrize("shape, element", [("hexahedron", "hex8i"), ("hexahedron", "hex8r"), ("tetra", "tet4")])
-def test_to_builder_mass(shape, element):
+def test_to_builder_mass(shape, element, device):
     layers = [Layer(0.002, 1, "bottom"), Layer(0.003, 1, "top", material=CFRP)]
     mesh = box_mesh(LENGTH, WIDTH, layers, 2, 1, element_shape=shape)
-    model = mesh.to_builder(element, materials={"bottom": STEEL}).finalize("cpu")
+    model = mesh.to_builder(element, materials={"bottom": STEEL}).finalize(device)
     expected = LENGTH * WIDTH * (0.002 * STEEL.rho + 0.003 * CFRP.rho)
     assert model.total_mass() == pytest.approx(expected, rel=1e-9)
     assert [b.name for b in model.blocks] == ["bottom", "top"]

@@ -32,11 +32,11 @@ def scene_with(**values):
 @settings(**SMALL)
 @given(nx=st.integers(8, 16), start=st.floats(0.01, 0.09), length=st.floats(0.02, 0.08),
        mu=st.floats(0.0, 1.0), face=st.floats(2e-4, 2e-3))
-def test_random_valid_scenes_build(nx, start, length, mu, face):
+def test_random_valid_scenes_build(nx, start, length, mu, face, device):
     text = scene_with(nx=nx, replace=[("start = 0.06", f"start = {start!r}"), ("length = 0.06", f"length = {length!r}"),
                                       ("mu = 0.3", f"mu = {mu!r}"), ("thickness = 1.0e-3", f"thickness = {face!r}")])
     try:
-        built = build_scene(parse_scene(text, "random.toml"))
+        built = build_scene(parse_scene(text, "random.toml"), device=device)
     except SceneError as exc:  # e.g. a delamination end on the beam end: must be a clear scene error
         assert "random.toml" in str(exc)
         return
@@ -68,7 +68,7 @@ def test_random_invalid_values_give_scene_errors(key, bad):
 @settings(**SMALL)
 @given(x0=st.floats(-0.02, 0.12), dx=st.floats(0.0, 0.12), y0=st.floats(-0.005, 0.02), dy=st.floats(0.0, 0.03),
        z=st.sampled_from([0.0, 0.001, 0.0015, 0.002, 0.004, 0.005]))
-def test_random_crack_regions_split_or_refuse(x0, dx, y0, dy, z):
+def test_random_crack_regions_split_or_refuse(x0, dx, y0, dy, z, device):
     steel = MATERIALS["steel"]
     mesh = box_mesh(0.1, 0.01, [Layer(0.002, 1, "a", steel), Layer(0.002, 2, "b", steel)], 10, 2)
     region = wc.PlaneRegion.box(axis="z", value=z, x=(x0, x0 + dx), y=(y0, y0 + dy))
@@ -81,5 +81,5 @@ def test_random_crack_regions_split_or_refuse(x0, dx, y0, dy, z):
     assert np.allclose(split.points[crack.twins[:, 0]], split.points[crack.twins[:, 1]])
     b = split.to_builder(element="hex8i")
     b.fix("clamp")
-    model = b.finalize("cpu")
+    model = b.finalize(device)
     assert model.total_mass() == pytest.approx(steel.rho * 0.1 * 0.01 * 0.004, rel=1e-9)

@@ -16,10 +16,10 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 HEADLINE = os.path.join(ROOT, "examples", "scenes", "sandwich_delamination.toml")
 
 
-def headline_sim(out, restart=False, sliding="finite"):
+def headline_sim(out, device, restart=False, sliding="finite"):
     scene = load_scene(HEADLINE).quick()
     scene.data.setdefault("contact", {})["sliding"] = sliding
-    built = build_scene(scene)
+    built = build_scene(scene, device=device)
     return wc.Simulation(built.model, output_dir=str(out), history_sets=["sensor_tip", "load_point"],
                          history_interval=2e-5, field_interval=5e-4, energy_interval=1e-4, checkpoint_interval=1e-3,
                          restart=restart)
@@ -29,15 +29,16 @@ def headline_sim(out, restart=False, sliding="finite"):
 def test_split_run_equals_straight_run(tmp_path, sliding):
     """A run stopped after a checkpoint and restarted gives the same histories, energies, contact history and
     field frames as a straight run: no gaps, no duplicates (CPU: bit for bit). With small sliding the pairs of
-    the first increment travel in the checkpoint."""
+    the first increment travel in the checkpoint. CPU only: bit for bit needs the CPU's serial sums (on a GPU the
+    atomic sums round in another order each run)."""
     straight, split = tmp_path / "straight", tmp_path / "split"
-    headline_sim(straight, sliding=sliding).run(t_end=2.5e-3)
-    first = headline_sim(split, sliding=sliding)
+    headline_sim(straight, "cpu", sliding=sliding).run(t_end=2.5e-3)
+    first = headline_sim(split, "cpu", sliding=sliding)
     first.run(t_end=1.2e-3)  # checkpoint at 1 ms, then 0.2 ms more that the restart must not duplicate
     # emulate a crash after the 1 ms checkpoint: keep that checkpoint, as if the run died at 1.2 ms
     ckpt = np.load(split / "checkpoint.npz")
     assert abs(float(__import__("json").loads(str(ckpt["meta"]))["time"]) - 1.2e-3) < 1e-6  # the end-of-run one
-    headline_sim(split, restart=True, sliding=sliding).run(t_end=2.5e-3)
+    headline_sim(split, "cpu", restart=True, sliding=sliding).run(t_end=2.5e-3)
     for name in ("history.csv", "energy.csv", "contact.csv"):
         a = np.loadtxt(straight / name, delimiter=",", skiprows=2)
         b = np.loadtxt(split / name, delimiter=",", skiprows=2)
@@ -47,26 +48,26 @@ def test_split_run_equals_straight_run(tmp_path, sliding):
     assert sorted(os.listdir(straight / "fields")) == sorted(os.listdir(split / "fields"))
 
 
-def test_restart_from_an_older_checkpoint_drops_later_rows(tmp_path):
+def test_restart_from_an_older_checkpoint_drops_later_rows(tmp_path, device):
     """Rows written after the checkpoint (by a run that then died) are removed, then recomputed once."""
     run = tmp_path / "run"
-    sim = headline_sim(run)
+    sim = headline_sim(run, device)
     sim.run(t_end=1.0e-3)  # end-of-run checkpoint at 1 ms
     shutil.copy(run / "checkpoint.npz", tmp_path / "ckpt_1ms.npz")
     sim.run(t_end=1.6e-3)  # more rows, and a newer checkpoint
     shutil.copy(tmp_path / "ckpt_1ms.npz", run / "checkpoint.npz")  # as if it died before writing it
-    headline_sim(run, restart=True).run(t_end=2.0e-3)
+    headline_sim(run, device, restart=True).run(t_end=2.0e-3)
     h = np.loadtxt(run / "history.csv", delimiter=",", skiprows=2)
     assert np.all(np.diff(h[:, 0]) > 0)
     dt = np.diff(h[:, 0])
     assert dt.max() < 1.5 * np.median(dt)  # no gap
 
 
-def test_restart_refuses_another_model(tmp_path):
+def test_restart_refuses_another_model(tmp_path, device):
     run = tmp_path / "run"
-    headline_sim(run).run(t_end=2e-4)
+    headline_sim(run, device).run(t_end=2e-4)
     builder, _ = beam_builder("hex8r", n=(4, 1, 1), size=(0.04, 0.01, 0.01))
-    other = builder.finalize("cpu")
+    other = builder.finalize(device)
     with pytest.raises(ValueError, match="restart: .* is for a model with"):
         wc.Simulation(other, output_dir=str(run), restart=True)
     with pytest.raises(FileNotFoundError, match="no checkpoint.npz"):
@@ -89,23 +90,23 @@ def test_cli_restart_continues_the_run(tmp_path):
 
 
 @pytest.mark.parametrize("factor", [0.5, 0.9, 1.0])
-def test_dt_sweep_stable_up_to_the_estimate(factor):
+def test_dt_sweep_stable_up_to_the_estimate(factor, device):
     """Δt sweep, stable side: up to the element-wise estimate the run stays bounded (2e4 steps, random start)."""
     builder, mesh = beam_builder("hex8i", n=(4, 1, 2), size=(0.04, 0.01, 0.01))
     builder.set_initial_velocity(np.random.default_rng(1).normal(size=(mesh.points.shape[0], 3)))
-    model = builder.finalize("cpu")
+    model = builder.finalize(device)
     r = wc.Simulation(model, dt=factor * model.stable_dt, energy_interval=model.stable_dt * 500).run(steps=20_000)
     assert r.energy_balance_error < 1e-3
 
 
 @pytest.mark.parametrize("factor", [1.05, 1.2])
-def test_dt_sweep_unstable_caught_quickly(factor):
+def test_dt_sweep_unstable_caught_quickly(factor, device):
     """Δt sweep, unstable side: above the true critical step the guard stops the run within 100 steps."""
     from warpcrack.modal import critical_time_step
 
     builder, mesh = beam_builder("hex8i", n=(4, 1, 2), size=(0.04, 0.01, 0.01))
     builder.set_initial_velocity(np.random.default_rng(1).normal(size=(mesh.points.shape[0], 3)))
-    model = builder.finalize("cpu")
+    model = builder.finalize(device)
     sim = wc.Simulation(model, dt=factor * critical_time_step(model), force_dt=True)
     with pytest.raises(wc.DivergenceError, match="diverged at step"):
         sim.run(steps=10_000)

@@ -35,17 +35,17 @@ def test_section_properties_hand_check():
     assert p["rhoA"] == pytest.approx(b * (2 * 1800 * 1e-3 + 100 * 4e-3), rel=1e-12)
 
 
-def test_stiff_core_sandwich_matches_beam_theory():
+def test_stiff_core_sandwich_matches_beam_theory(device):
     """With a stiff (epoxy) core the layered beam is an Euler–Bernoulli beam: modal f1 within 2 % of rung 9."""
     lay = layers(core=MATERIALS["epoxy"])
     beam = sandwich_beam(0.3, 0.02, lay, 90, 1)
     builder = beam.mesh.to_builder(element="hex8i")
     builder.fix("clamp")
-    f1 = bending_modes(modal_analysis(builder.finalize("cpu"), modes=6))[0]
+    f1 = bending_modes(modal_analysis(builder.finalize(device), modes=6))[0]
     assert f1 == pytest.approx(euler_bernoulli_frequencies(0.3, 0.02, lay)[0], rel=0.02)
 
 
-def test_delamination_mesh_and_modal_bounds():
+def test_delamination_mesh_and_modal_bounds(device):
     """Node lines at the delamination ends, crack face sets, and f_open < f_closed = f_intact."""
     beam = sandwich_beam(0.2, 0.025, layers(), 37, 2, Delamination(0.05, 0.07))
     x = np.unique(np.round(beam.mesh.points[:, 0], 12))
@@ -57,26 +57,26 @@ def test_delamination_mesh_and_modal_bounds():
         assert name in beam.mesh.node_sets
     builder = beam.mesh.to_builder(element="hex8i")
     builder.fix("clamp")
-    model = builder.finalize("cpu")
+    model = builder.finalize(device)
     f_open = bending_modes(modal_analysis(model, modes=6))[0]
     f_closed = bending_modes(modal_analysis(model, modes=6, tie=crack.twins))[0]
     intact = sandwich_beam(0.2, 0.025, layers(), 37, 2)
     b2 = intact.mesh.to_builder(element="hex8i")
     b2.fix("clamp")
-    f_intact = bending_modes(modal_analysis(b2.finalize("cpu"), modes=6))[0]
+    f_intact = bending_modes(modal_analysis(b2.finalize(device), modes=6))[0]
     assert f_open < 0.95 * f_closed
     # tied faces are the intact beam (this intact mesh spaces its nodes uniformly, hence not to round-off)
     assert f_closed == pytest.approx(f_intact, rel=1e-3)
 
 
-def short_beam(contact):
+def short_beam(contact, device):
     beam = sandwich_beam(0.1, 0.02, layers(), 40, 1, Delamination(0.03, 0.03))
     builder = beam.mesh.to_builder(element="hex8i")
     builder.fix("clamp")
     builder.add_nodal_load("load_point", total_force=(0, 0, -20.0), amplitude=wc.HalfSine(5e-5))
     if contact:
         builder.add_crack_contact(beam.crack, mu=0.3)
-    return beam, builder.finalize("cpu")
+    return beam, builder.finalize(device)
 
 
 def dominant_peak(result, bin_guard):
@@ -86,18 +86,18 @@ def dominant_peak(result, bin_guard):
     return float(peaks[np.argmax(np.interp(peaks, f, amp))]), bin_hz
 
 
-def test_rung18_breathing_delamination():
+def test_rung18_breathing_delamination(device):
     """Contact off: the response is linear and its first peak is the crack-open modal frequency (within a bin).
     Contact on: the faces never interpenetrate beyond tolerance, the energy balance holds, and the first peak lies
     between the open and closed frequencies."""
-    beam, model_off = short_beam(contact=False)
+    beam, model_off = short_beam(contact=False, device=device)
     f_open = bending_modes(modal_analysis(model_off, modes=6))[0]
     f_closed = bending_modes(modal_analysis(model_off, modes=6, tie=beam.crack.twins))[0]
     t_end = 0.03
     off = wc.Simulation(model_off, history_sets=["sensor_tip"], history_interval=2e-5).run(t_end=t_end)
     peak_off, bin_hz = dominant_peak(off, 1.5)
     assert abs(peak_off - f_open) < bin_hz
-    _, model_on = short_beam(contact=True)
+    _, model_on = short_beam(contact=True, device=device)
     on = wc.Simulation(model_on, history_sets=["sensor_tip"], history_interval=2e-5,
                        energy_interval=1e-4).run(t_end=t_end)
     peak_on, _ = dominant_peak(on, 1.5)

@@ -16,10 +16,10 @@ def headline_text():
         return fh.read()
 
 
-def test_shipped_scenes_build():
+def test_shipped_scenes_build(device):
     for path in (HEADLINE, INTACT):
         scene = load_scene(path).quick()
-        built = build_scene(scene)
+        built = build_scene(scene, device=device)
         assert built.model.element_count > 0
         assert ("delamination" in path) == (built.crack is not None)
         assert built.contact_method == ("kinematic" if built.crack is not None else "off")
@@ -93,7 +93,7 @@ def test_invalid_toml_and_missing_file(tmp_path):
         parse_scene('[time]\nend = 1.0\n', "y.toml")
 
 
-def test_user_material_and_mesh_file_scene(tmp_path):
+def test_user_material_and_mesh_file_scene(tmp_path, device):
     """A scene on a mesh file (written here through meshio) with a user material and a crack from a plane."""
     from warpcrack.mesh import Layer, box_mesh, write_mesh
     from warpcrack.materials import MATERIALS
@@ -118,7 +118,7 @@ fix = "xyz"
 [time]
 end = 1.0e-4
 """)
-    built = build_scene(load_scene(str(scene)))
+    built = build_scene(load_scene(str(scene)), device=device)
     assert built.crack is not None and built.contact_method == "kinematic"
     assert {b.material.name for b in built.model.blocks} == {"my_steel", "steel"}
     bad = tmp_path / "t.toml"

@@ -25,36 +25,36 @@ def test_orthotropic_rejects_non_positive_definite():
         wc.Orthotropic(10e9, 10e9, 10e9, 0.9, 0.9, 0.9, 4e9, 4e9, 4e9, 1500.0, name="ply")
 
 
-def test_unknown_and_empty_node_sets():
+def test_unknown_and_empty_node_sets(device):
     builder, _ = beam_builder("hex8r", n=(2, 1, 1), size=(0.02, 0.01, 0.01), clamp=False)
     builder.fix("clmap")
     with pytest.raises(wc.ModelError, match="unknown node set 'clmap'.*known sets: .*clamp"):
-        builder.finalize("cpu")
+        builder.finalize(device)
     builder, _ = beam_builder("hex8r", n=(2, 1, 1), size=(0.02, 0.01, 0.01))
     builder.add_node_set("nothing", [])
     builder.add_nodal_load("nothing", force=(0, 0, 1.0))
     with pytest.raises(wc.ModelError, match="'nothing' is empty"):
-        builder.finalize("cpu")
+        builder.finalize(device)
 
 
-def test_inverted_element_is_reported_with_its_id():
+def test_inverted_element_is_reported_with_its_id(device):
     builder, mesh = beam_builder("hex8i", n=(2, 1, 1), size=(0.02, 0.01, 0.01))
     builder.blocks[0].connectivity[1] = builder.blocks[0].connectivity[1][[4, 5, 6, 7, 0, 1, 2, 3]]
     with pytest.raises(wc.ElementError, match=r"non-positive Jacobian.*first ids \[1\]"):
-        builder.finalize("cpu")
+        builder.finalize(device)
 
 
-def test_unused_node_and_bad_connectivity():
+def test_unused_node_and_bad_connectivity(device):
     b = wc.ModelBuilder()
     b.add_nodes(np.vstack([np.eye(3), np.zeros(3), [[5.0, 5.0, 5.0]]]))
     b.add_elements("tet4", [[3, 0, 1, 2]], wc.Isotropic(1e9, 0.3, 1000))
     with pytest.raises(wc.ModelError, match="belong to no element.*\\[4\\]"):
-        b.finalize("cpu")
+        b.finalize(device)
     b = wc.ModelBuilder()
     b.add_nodes(np.vstack([np.eye(3), np.zeros(3)]))
     b.add_elements("tet4", [[3, 0, 1, 7]], wc.Isotropic(1e9, 0.3, 1000))
     with pytest.raises(wc.ModelError, match="outside 0..3"):
-        b.finalize("cpu")
+        b.finalize(device)
 
 
 def test_nan_coordinates_and_loads_are_rejected():
@@ -75,8 +75,8 @@ def test_unknown_element_type_and_missing_material():
         b.add_elements("hex8", np.zeros((1, 8), dtype=int), None)
 
 
-def test_unconstrained_loaded_model_warns():
+def test_unconstrained_loaded_model_warns(device):
     builder, _ = beam_builder("hex8r", n=(2, 1, 1), size=(0.02, 0.01, 0.01), clamp=False)
     builder.add_nodal_load("tip", force=(0, 0, 1.0))
     with pytest.warns(UserWarning, match="drift"):
-        builder.finalize("cpu")
+        builder.finalize(device)
