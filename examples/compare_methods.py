@@ -70,7 +70,7 @@ def sandwich_scene(quick):
     scene = load_scene(os.path.join(HERE, "scenes", "sandwich_delamination.toml"))
     scene = scene.quick() if quick else scene
     scene.data["contact"]["mu"] = 0.0  # the implicit comparison is frictionless
-    t_end = 1e-3 if quick else 0.02
+    t_end = 2.5e-4 if quick else 0.02  # quick: contact from 7 µs on, 18 000 penalty steps
     mat = wc.materials.material("glass_epoxy")
     k_elem = mat.E3 * (0.2 / scene.data["geometry"]["nx"]) * (0.025 / scene.data["geometry"]["ny"]) / 1e-3
 

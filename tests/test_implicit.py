@@ -22,7 +22,10 @@ AGREEMENT = 1e-3  # implicit vs explicit tip history, same mesh, smooth pulse: m
 def test_contact_free_cantilever_agrees_with_explicit(factor, device):
     """Same mesh, same loads: the Newmark and central-difference tip histories agree to 1e-3 of the amplitude
     (Δt_implicit = 1× and 10× the explicit step); Newmark's energy balance closes to round-off."""
-    builder, _ = beam_builder("hex8i", n=(30, 2, 2))  # the cantilever of examples/cantilever.py
+    # the cantilever of examples/cantilever.py, one element across the width (the pulse bends it in x–z only): the
+    # same Δt (set by the 5 mm layers) and the same differences as with two (1.2e-5 and 4.8e-4 of the amplitude at
+    # 1× and 10×, against 1.2e-5 and 4.5e-4), at 30 % less time
+    builder, _ = beam_builder("hex8i", n=(30, 1, 2))
     builder.add_nodal_load("tip", total_force=(0.0, 0.0, -100.0), amplitude=wc.HalfSine(1e-3))
     model = builder.finalize(device)
     ex = wc.Simulation(model, history_sets=["tip"], history_interval=1e-5).run(t_end=0.01)

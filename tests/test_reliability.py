@@ -75,15 +75,20 @@ def test_restart_refuses_another_model(tmp_path, device):
 
 
 def test_cli_restart_continues_the_run(tmp_path):
+    """The headline scene with its quick run cut to 1 ms (restarting needs a finished run, not a long one)."""
+    text = open(HEADLINE).read()
+    assert "end = 0.004" in text
+    scene = tmp_path / "short.toml"
+    scene.write_text(text.replace("end = 0.004", "end = 0.001"))
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "warpcrack.cli", "run", HEADLINE, "--quick", "--out", str(out), "--no-progress"]
+    cmd = [sys.executable, "-m", "warpcrack.cli", "run", str(scene), "--quick", "--out", str(out), "--no-progress"]
     assert subprocess.run(cmd, capture_output=True, timeout=600, cwd=ROOT).returncode == 0
     rows = len(open(out / "history.csv").readlines())
     proc = subprocess.run(cmd + ["--restart"], capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert len(open(out / "history.csv").readlines()) == rows  # already at t_end: nothing added twice
     bad = tmp_path / "other.toml"
-    bad.write_text(open(HEADLINE).read().replace("force = [0.0, 0.0, -20.0]", "force = [0.0, 0.0, -10.0]"))
+    bad.write_text(scene.read_text().replace("force = [0.0, 0.0, -20.0]", "force = [0.0, 0.0, -10.0]"))
     proc = subprocess.run([sys.executable, "-m", "warpcrack.cli", "run", str(bad), "--quick", "--out", str(out),
                            "--restart"], capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert proc.returncode != 0 and "differs from the one" in proc.stderr
