@@ -60,7 +60,8 @@ def test_transient_peaks_match_modal_within_a_bin(tmp_path, device):
     out = tmp_path / "run"
     js = tmp_path / "c.json"
     proc = subprocess.run([sys.executable, os.path.join(ROOT, "examples", "cantilever.py"), "--quick", "--out",
-                           str(out), "--json", str(js), "--device", device], capture_output=True, text=True, timeout=600, cwd=ROOT)
+                           str(out), "--json", str(js), "--device", device], capture_output=True, text=True,
+                          timeout=600, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-2000:]
     res = json.loads(js.read_text())
     for key in ("element", "mesh", "f1_euler_bernoulli_hz", "f1_modal_hz", "f2_modal_hz", "f1_transient_hz",

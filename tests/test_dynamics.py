@@ -162,7 +162,8 @@ def test_device_amplitudes_match_host(device):
     times = np.linspace(-1e-3, 6e-3, 701)
     out = wp.full((len(AMPLITUDES), times.size), np.nan, dtype=wp.float64, device=model.device)
     wp.launch(_eval_amplitudes, dim=(times.size, len(AMPLITUDES)), device=model.device,
-              inputs=[wp.array(times, dtype=wp.float64, device=model.device), c.amp_kind, c.amp_params, c.table_t, c.table_v], outputs=[out])
+              inputs=[wp.array(times, dtype=wp.float64, device=model.device), c.amp_kind, c.amp_params, c.table_t,
+                      c.table_v], outputs=[out])
     got = out.numpy()
     for k, amp in enumerate(c.amplitudes):
         np.testing.assert_allclose(got[k], amp.evaluate(times), atol=1e-12)
@@ -251,7 +252,8 @@ def test_captured_plain_steps_equal_stepping(tmp_path):
     runs = {}
     for graphs in (True, False):
         out = tmp_path / f"graphs_{graphs}"
-        sim = wc.Simulation(split_update_model(True, None, "cpu"), output_dir=str(out), graphs=graphs, history_sets=["tip"],
+        sim = wc.Simulation(split_update_model(True, None, "cpu"), output_dir=str(out), graphs=graphs,
+                            history_sets=["tip"],
                             history_interval=2e-6, energy_interval=1e-5, checkpoint_interval=2.1e-5,
                             progress=False)
         result = sim.run(steps=700)
