@@ -40,7 +40,7 @@ def hf_rms(force: np.ndarray) -> float:
 
 
 def bar_scene(quick):
-    import bar_impact
+    from warpcrack.verification import bar_impact
 
     nx = 50 if quick else 200
     k_elem = bar_impact.BAR.E * (bar_impact.A_SIDE**2 / 4) / (bar_impact.L / nx)  # axial stiffness of an end element
@@ -68,7 +68,7 @@ def sandwich_scene(quick):
     scene = load_scene(os.path.join(HERE, "scenes", "sandwich_delamination.toml"))
     scene = scene.quick() if quick else scene
     scene.data["contact"]["mu"] = 0.0  # the implicit comparison is frictionless
-    t_end = 1e-3 if quick else 0.02
+    t_end = 2.5e-4 if quick else 0.02  # quick: contact from 7 µs on, 18 000 penalty steps
     mat = wc.materials.material("glass_epoxy")
     k_elem = mat.E3 * (0.2 / scene.data["geometry"]["nx"]) * (0.025 / scene.data["geometry"]["ny"]) / 1e-3
 
