@@ -1,4 +1,4 @@
-"""Amplitude curves a(t) evaluated on the device (loads and prescribed motions), DESIGN §2.2 Control.
+"""Amplitude curves a(t) evaluated on the device (loads and prescribed motions), ARCHITECTURE §2.2 Control.
 
 The amplitude kinds below are the one declaration: ``warpcrack.loads`` imports them for its curve classes.
 """

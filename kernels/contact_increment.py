@@ -1,4 +1,4 @@
-"""DESIGN §1.8 steps 2–5 in one launch: the CPU form of the kinematic contact increment.
+"""PHYSICS §1.8 steps 2–5 in one launch: the CPU form of the kinematic contact increment.
 
 Warp runs a CPU kernel as one serial loop, so the launch-per-phase increment (``contact_kinematic``: a parallel
 launch per pass, the host reading the residual in between) loses nothing by looping inside one kernel, and saves
@@ -73,7 +73,7 @@ def contact_increment(
     stats_out: wp.array(dtype=wp.float32),
     istats_out: wp.array(dtype=wp.int32),
 ):
-    """DESIGN §1.8 steps 2–5 in one launch (dim = 1) on the predictor's u*, v*, a* (``u_out``, ``v_half_out``,
+    """PHYSICS §1.8 steps 2–5 in one launch (dim = 1) on the predictor's u*, v*, a* (``u_out``, ``v_half_out``,
     ``a_out``, corrected in place). Stops after the projection with ISTAT_REBUILD set when a crack node has moved
     more than half the search skin since the candidate build (the caller rebuilds the hash grid and launches
     again). Leaves the passes used in ISTAT_ITERATIONS and 1 in ISTAT_NONCONVERGED at the cap.

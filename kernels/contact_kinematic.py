@@ -1,14 +1,14 @@
-"""Kinematic crack-face contact (DESIGN §1.8 steps 2–4): the predictor's projection, mirror pairing of balanced
+"""Kinematic crack-face contact (PHYSICS §1.8 steps 2–4): the predictor's projection, mirror pairing of balanced
 constraints, the normal passes with their convergence test and the friction passes.
 
-Sign convention (DESIGN E5): for a slave point x_s and its closest point x_m on a master face with the master's
+Sign convention (PHYSICS E5): for a slave point x_s and its closest point x_m on a master face with the master's
 outward normal n (pointing from the master body toward the slave side), the penetration is
     δ = g_N = (x_m − x_s)·n        δ > 0: penetration, δ ≤ 0: open or touching.
 
 A constraint is one slave node against one master face (shape weights N_k on up to 4 master nodes) or against a
 rigid plane. Its normal force λ [N] acts on the slave along +n and on the master nodes along −N_k n, so the net
 momentum change is zero. With the slave and master lumped masses, the force that closes δ inside the increment is
-    λ = δ / (τ w),   w = 1/m_s + Σ_k N_k²/m_k,   τ = Δt_{n+1} · ½(Δt_n + Δt_{n+1})      (DESIGN §1.8 step 3, E8)
+    λ = δ / (τ w),   w = 1/m_s + Σ_k N_k²/m_k,   τ = Δt_{n+1} · ½(Δt_n + Δt_{n+1})      (PHYSICS §1.8 step 3, E8)
 which is m_s δ/τ for a rigid master and m_s m_m δ/((m_s + m_m) τ) for one master node. Constraints that share nodes
 are iterated (projected Jacobi, λ ≥ 0: no adhesion) until the residual penetration is below tolerance.
 
@@ -61,7 +61,7 @@ PLANE_FACE = wp.constant(-2)  # c_face[0] of a constraint against a rigid plane 
 
 @wp.struct
 class ContactDirection:
-    """The fixed data of one slave set against one master (DESIGN §2.2 'Contacts').
+    """The fixed data of one slave set against one master (ARCHITECTURE §2.2 'Contacts').
 
     Its constraints are rows ``first`` … ``first + count − 1`` of the constraint arrays; the candidate lists of
     those rows point into the face arrays (the faces of a direction are one block there, none for a plane).
@@ -101,7 +101,7 @@ def constraint_inverse_mass(node: int, face: wp.vec4i, w: wp.vec4, e: wp.vec3,
 def overclosure_allowance(c: int, reference_penetration: wp.float32, tolerance_length: wp.array(dtype=wp.float32),
                           overclosure_steps: wp.float32, clock_in: wp.array(dtype=wp.float64),
                           overclosure_out: wp.array(dtype=wp.float32)) -> wp.float32:
-    """Penetration still tolerated at this step (DESIGN §1.8): the reference configuration's overclosure (u = 0 at
+    """Penetration still tolerated at this step (PHYSICS §1.8): the reference configuration's overclosure (u = 0 at
     t = 0, recorded on the first step), removed linearly over ``overclosure_steps`` increments, not in one jolt."""
     step = wp.float32(clock_in[CLOCK_STEP])
     if step == wp.float32(0.0):
@@ -229,7 +229,7 @@ def predict_face_constraint(
     stats_out: wp.array(dtype=wp.float32),
     istats_out: wp.array(dtype=wp.int32),
 ):
-    """DESIGN §1.8 step 2: pair constraint c's slave with its closest candidate face in the predicted configuration.
+    """PHYSICS §1.8 step 2: pair constraint c's slave with its closest candidate face in the predicted configuration.
 
     Writes the projection (master nodes, N_k, normal), the predicted penetration δ (minus the part of an initial
     overclosure still to be removed), and w = 1/m_s + Σ N_k²/m_k. With small sliding only in the first
@@ -377,7 +377,7 @@ def predict_constraint(
     stats_out: wp.array(dtype=wp.float32),
     istats_out: wp.array(dtype=wp.int32),
 ):
-    """DESIGN §1.8 step 2 for constraint c of direction d (a face set or a rigid plane)."""
+    """PHYSICS §1.8 step 2 for constraint c of direction d (a face set or a rigid plane)."""
     if d.kind == DIRECTION_PLANE:
         predict_plane_constraint(d, c, x0, inv_mass, slave_node, tolerance_length, clock_in, u_in, c_face_out,
                                  c_weight_out, c_normal_out, c_gap_out, c_w_out, c_lambda_out, c_friction_out,
@@ -402,7 +402,7 @@ def find_mirror_constraint(
     # Out:
     c_partner_out: wp.array(dtype=wp.int32),
 ):
-    """Balanced weighting (DESIGN §1.8 step 3): the mirror of constraint c is the other face's constraint on its
+    """Balanced weighting (PHYSICS §1.8 step 3): the mirror of constraint c is the other face's constraint on its
     closest master node, if that one is paired back onto a face holding this slave (−1: none)."""
     c_partner_out[c] = -1
     face = c_face_in[c]
@@ -517,7 +517,7 @@ def correct_normal_constraint(
     dforce_out: wp.array(dtype=wp.vec3),
     stats_out: wp.array(dtype=wp.float32),
 ):
-    """DESIGN §1.8 step 3, one projected-Jacobi pass on constraint c: λ ← max(0, λ + p δ/(τ w)) (p the partition)
+    """PHYSICS §1.8 step 3, one projected-Jacobi pass on constraint c: λ ← max(0, λ + p δ/(τ w)) (p the partition)
     from the current corrected configuration; the change goes to the slave (+n) and the master nodes (−N_k n)."""
     face = c_face_in[c]
     if face[0] == -1 or c_w_in[c] == 0.0:  # no partner (PLANE_FACE: a rigid plane, no master nodes)
@@ -557,7 +557,7 @@ def correct_normal_constraint(
 @wp.func
 def end_normal_pass(tolerance: wp.float32, max_iterations: int, stats_in: wp.array(dtype=wp.float32),
                     istats_out: wp.array(dtype=wp.int32)) -> int:
-    """The convergence test of the normal passes (DESIGN §1.8 step 3), after each pass: converged when a pass
+    """The convergence test of the normal passes (PHYSICS §1.8 step 3), after each pass: converged when a pass
     beyond the first leaves every residual within ``tolerance`` of its tolerance length; else the pass counts in
     ISTAT_ITERATIONS, and the passes stop at the cap (ISTAT_NONCONVERGED). Returns 1 (and sets
     ISTAT_NORMAL_DONE) when the passes stop."""
@@ -595,7 +595,7 @@ def correct_friction_constraint(
     c_friction_out: wp.array(dtype=wp.vec3),
     dforce_out: wp.array(dtype=wp.vec3),
 ):
-    """DESIGN §1.8 step 4 (E7, E9): the sticking force f_T = −m_eff v_T / h that stops the relative tangential
+    """PHYSICS §1.8 step 4 (E7, E9): the sticking force f_T = −m_eff v_T / h that stops the relative tangential
     velocity, capped at μ λ (slip along −v_T); no friction without a compressive normal force."""
     face = c_face_in[c]
     if face[0] == -1 or c_w_in[c] == 0.0:
@@ -695,7 +695,7 @@ def predict_crack_contact(
     stats_out: wp.array(dtype=wp.float32),
     istats_out: wp.array(dtype=wp.int32),
 ):
-    """DESIGN §1.8 step 2 on the constraints of direction d (dim = d.count)."""
+    """PHYSICS §1.8 step 2 on the constraints of direction d (dim = d.count)."""
     predict_constraint(d, d.first + wp.tid(), x0, inv_mass, slave_node, tolerance_length, faces, face_is_quad,
                        face_reach, clock_in, u_in, face_centre_in, candidates_in, candidate_count_in, u_at_build_in,
                        c_slot_out, c_face_out, c_weight_out, c_normal_out, c_gap_out, c_w_out, c_lambda_out,

@@ -1,4 +1,4 @@
-"""Penalty contact (DESIGN §1.10, kept for comparison only): f_N = k_p δ from the current configuration u_n."""
+"""Penalty contact (PHYSICS §1.10, kept for comparison only): f_N = k_p δ from the current configuration u_n."""
 
 import warp as wp
 

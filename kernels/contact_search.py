@@ -1,4 +1,4 @@
-"""Contact search (DESIGN §1.7): candidate master faces of each slave node from a hash grid over the face
+"""Contact search (PHYSICS §1.7): candidate master faces of each slave node from a hash grid over the face
 centroids, and the brute-force reference search the tests compare it with.
 
 Constraint c (one slave node) keeps up to CANDIDATES_MAX candidate faces in row c of ``candidates``, as indices

@@ -1,4 +1,4 @@
-"""Energy bookkeeping slots (DESIGN §1.9) shared by the kernels that accumulate into one float64 array.
+"""Energy bookkeeping slots (PHYSICS §1.9) shared by the kernels that accumulate into one float64 array.
 
 The solver zeroes the array before a step that reports energies; the kernels add their share with atomics.
 """

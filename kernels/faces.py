@@ -1,4 +1,4 @@
-"""Face geometry on the device (DESIGN §1.7): a face's node positions, the closest point of a face to a point, and
+"""Face geometry on the device (PHYSICS §1.7): a face's node positions, the closest point of a face to a point, and
 the two ways a contact constraint meets its master face's nodes, interpolation x_m = Σ_k N_k x_k and the scatter
 of a force (f on the slave, −N_k f on master node k).
 

@@ -1,8 +1,8 @@
-"""Central-difference update with half-step velocities (DESIGN §1.2, E2–E4), its contact corrector (§1.8 step 5)
+"""Central-difference update with half-step velocities (PHYSICS §1.2, E2–E4), its contact corrector (§1.8 step 5)
 and the device clock.
 
 One family: ``step_sizes`` gives the step sizes of an increment from the clock (with the first-step rule), the
-predictors (``integrate_central_difference``, the split update of DESIGN §2.4 ``integrate_listed_nodes`` +
+predictors (``integrate_central_difference``, the split update of ARCHITECTURE §2.4 ``integrate_listed_nodes`` +
 ``integrate_free_nodes`` + ``store_listed_nodes``) share ``half_step_velocity`` (E3) and ``work_increments``, and the
 corrector ``correct_node`` brings a predicted node up to date with its contact force.
 
@@ -37,7 +37,7 @@ CONTACT_PENALTY = 2  # add the penalty contact force f_c (computed from u_n) lik
 
 @wp.func
 def step_sizes(clock_in: wp.array(dtype=wp.float64)):
-    """The step sizes of increment n from the clock (DESIGN §1.2 E3, §1.8 step 3, E8).
+    """The step sizes of increment n from the clock (PHYSICS §1.2 E3, §1.8 step 3, E8).
 
     Returns (Δt_n, Δt_{n+1}, h, τ, lag) as float32: h = ½(Δt_n + Δt_{n+1}) is the step of the velocity update E3,
     τ = Δt_{n+1} h the one that turns a force into a displacement (E8), and lag the part of the state's velocity
@@ -67,7 +67,7 @@ def advance_clock(clock_out: wp.array(dtype=wp.float64)):
 
 @wp.func
 def half_step_velocity(v_state: wp.vec3, acc: wp.vec3, h: wp.float32, lag: wp.float32):
-    """DESIGN §1.2 E3: (v_{n−½}, v_{n+½} = v_{n−½} + h a_n) from the state's velocity, with h and lag of
+    """PHYSICS §1.2 E3: (v_{n−½}, v_{n+½} = v_{n−½} + h a_n) from the state's velocity, with h and lag of
     ``step_sizes`` (lag ≠ 0 only on the first step, where the state holds v_0)."""
     v_old = v_state - lag * acc
     return v_old, v_old + h * acc
@@ -121,7 +121,7 @@ def velocity_update(
     f_d: wp.vec3,
     f_c: wp.vec3,
 ):
-    """DESIGN §1.2 E2, E3 with prescribed dofs: a_n = M⁻¹(f_ext − f_int − f_damp + f_c), v_{n+½} = v_{n−½} + h a_n.
+    """PHYSICS §1.2 E2, E3 with prescribed dofs: a_n = M⁻¹(f_ext − f_int − f_damp + f_c), v_{n+½} = v_{n−½} + h a_n.
     Returns (a_n, v_{n−½}, v_{n+½}, f_ext with reactions)."""
     acc = (f_e - f_i - f_d + f_c) * (wp.float32(1.0) / m)
     v_old, v_new = half_step_velocity(v_state, acc, h, lag)
@@ -134,7 +134,7 @@ def velocity_update(
 def work_increments(dt_prev: wp.float32, dt_next: wp.float32, v_old: wp.vec3, v_new: wp.vec3):
     """(½Δt_n v_{n−½}, ½(u_{n+1} − u_{n−1})): a force held at t_n does work over ½(u_{n+1} − u_{n−1}) =
     ½Δt_n v_{n−½} + ½Δt_{n+1} v_{n+½}; with these increments the discrete energy of E2–E4 balances exactly for a
-    linear system (DESIGN §1.9). The first part is the work up to t_n, the energies' share of this step."""
+    linear system (PHYSICS §1.9). The first part is the work up to t_n, the energies' share of this step."""
     du_before = wp.float32(0.5) * dt_prev * v_old
     return du_before, du_before + wp.float32(0.5) * dt_next * v_new
 
@@ -143,7 +143,7 @@ def work_increments(dt_prev: wp.float32, dt_next: wp.float32, v_old: wp.vec3, v_
 def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool, contact: int = 0,
                                         damping: bool = True):
     """The nodal update that does everything per node (loads, prescribed motion, gravity, energy terms), specialised
-    at build time (DESIGN §2.4).
+    at build time (ARCHITECTURE §2.4).
 
     Args:
         energy: Also add this step's kinetic, strain and work terms (values at t_n) into the energy array.
@@ -151,7 +151,7 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
         gravity: Include the body force m g.
         damping: Some damping force exists (α, β, bulk viscosity or viscous hourglass); without it f_damp and the
             damping work are neither read nor written.
-        contact: ``CONTACT_NONE``, ``CONTACT_KINEMATIC`` (this update is the predictor, DESIGN §1.8 step 1) or
+        contact: ``CONTACT_NONE``, ``CONTACT_KINEMATIC`` (this update is the predictor, PHYSICS §1.8 step 1) or
             ``CONTACT_PENALTY``.
     """
 
@@ -244,7 +244,7 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
     return integrate_central_difference
 
 
-# --- the split update of a plain step (DESIGN §2.4) ---------------------------------------------------------------
+# --- the split update of a plain step (ARCHITECTURE §2.4) ---------------------------------------------------------------
 # A step without energy bookkeeping and without gravity runs the branch-free ``integrate_free_nodes`` over all nodes.
 # The few loaded or prescribed nodes (the "listed" ones) are updated apart: ``integrate_listed_nodes`` first, from
 # the state at t_n, into small arrays by list position (their u_{n+1}, v_{n+½}, a_n and the work the free update
@@ -413,7 +413,7 @@ def store_listed_nodes_kernel(contact: int = 0, damping: bool = True):
     return store_listed_nodes
 
 
-# --- the corrector (DESIGN §1.8 step 5) ---------------------------------------------------------------------------
+# --- the corrector (PHYSICS §1.8 step 5) ---------------------------------------------------------------------------
 @wp.func
 def correct_node(
     i: int,
@@ -437,7 +437,7 @@ def correct_node(
     w_friction_out: wp.array(dtype=wp.float64),
     energy_out: wp.array(dtype=wp.float64),
 ):
-    """The corrector of node i, DESIGN §1.8 step 5 (E10): a_n = a*_n + M⁻¹ f_c with f_c = f_N + f_T the contact
+    """The corrector of node i, PHYSICS §1.8 step 5 (E10): a_n = a*_n + M⁻¹ f_c with f_c = f_N + f_T the contact
     force of this increment, then v_{n+½}, u_{n+1} from E3–E4.
 
     ``u_out``, ``v_half_out``, ``a_out`` hold the predictor's u*_{n+1}, v*_{n+½}, a*_n on entry and the corrected

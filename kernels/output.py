@@ -24,7 +24,7 @@ def gather_nodal_history(
     """buffer[row, k] = (u_n, v_n, a_n) of history node k, rows of 3×3 values.
 
     After the update of step n the state holds u_{n+1}, v_{n+½} and a_n, so
-    u_n = u_{n+1} − Δt_{n+1} v_{n+½} and v_n = v_{n+½} − ½Δt_{n+1} a_n (DESIGN §1.2).
+    u_n = u_{n+1} − Δt_{n+1} v_{n+½} and v_n = v_{n+½} − ½Δt_{n+1} a_n (PHYSICS §1.2).
     """
     k = wp.tid()
     node = history_nodes[k]

@@ -21,7 +21,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 STEEL = wc.Isotropic(210e9, 0.3, 7850.0, name="steel")
 H = 0.01
-GAP_TOL = 1e-6  # DESIGN §1.8: residual penetration below 1e-6 of the element size
+GAP_TOL = 1e-6  # PHYSICS §1.8: residual penetration below 1e-6 of the element size
 FORCE_RTOL = 1e-5  # float32 contact forces against closed-form values
 
 

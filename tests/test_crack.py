@@ -1,4 +1,4 @@
-"""warpcrack.crack: crack regions and splitting a mesh along them (DESIGN §1.7)."""
+"""warpcrack.crack: crack regions and splitting a mesh along them (PHYSICS §1.7)."""
 
 import dataclasses
 

@@ -226,7 +226,7 @@ def run_update(damped, contact, energy: bool, steps: int, device) -> dict:
                                             (False, "penalty")])
 def test_split_nodal_update_equals_general_update(damped, contact, device):
     """Steps without energy bookkeeping update the loaded/prescribed nodes apart, around one branch-free update
-    over all nodes (DESIGN §2.4); the general per-node update (energy steps) must give the same state and work.
+    over all nodes (ARCHITECTURE §2.4); the general per-node update (energy steps) must give the same state and work.
 
     After two increments (the first one included) every field agrees to float32 round-off. Over 300 the round-off
     of the two orders of operations drifts apart in the highest modes, which velocities and accelerations carry
@@ -244,7 +244,7 @@ def test_split_nodal_update_equals_general_update(damped, contact, device):
 
 
 def test_captured_plain_steps_equal_stepping(tmp_path):
-    """Plain steps replayed from captured graphs (DESIGN §2.4) give the same run, bit for bit: displacements,
+    """Plain steps replayed from captured graphs (ARCHITECTURE §2.4) give the same run, bit for bit: displacements,
     history, energy rows and a checkpoint taken between graphs. CPU only: bit for bit needs the CPU's serial
     element-force scatter (on a GPU the atomic sums round in a different order each run; the CUDA graph replay is
     checked to float32 tolerance in test_devices.py)."""

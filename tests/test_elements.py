@@ -225,7 +225,7 @@ def general_hex8r_force(model, u, v):
                                                         (PLY, "stiffness", True), (PLY, "viscous", False)],
                          ids=["iso-stiffness", "iso-viscous-damped", "ortho-stiffness-damped", "ortho-viscous"])
 def test_hex8r_parallelepiped_path_matches_general_and_stiffness(material, hourglass, damped, sheared, device):
-    """The butterfly kernels for parallelepipeds and axis-aligned boxes (DESIGN §2.4 specialisations) give the
+    """The butterfly kernels for parallelepipeds and axis-aligned boxes (ARCHITECTURE §2.4 specialisations) give the
     general path's f_int and f_damp, and f_int = K_e u from the float64 element stiffness."""
     pts, conn = graded_parallelepiped_mesh(sheared=sheared)
     b = wc.ModelBuilder()

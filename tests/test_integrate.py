@@ -36,7 +36,7 @@ def test_step_sizes_first_step_is_a_full_one(device):
 
 
 def test_step_sizes_after_a_change_of_step(device):
-    """h = ½(Δt_n + Δt_{n+1}), τ = Δt_{n+1} h (DESIGN §1.8 step 3), no lag after the first step."""
+    """h = ½(Δt_n + Δt_{n+1}), τ = Δt_{n+1} h (PHYSICS §1.8 step 3), no lag after the first step."""
     a, b = 2e-7, 3e-7
     np.testing.assert_allclose(sizes(device, a, b), [a, b, 0.5 * (a + b), b * 0.5 * (a + b), 0.0], rtol=ROUND_OFF)
 

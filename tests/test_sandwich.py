@@ -104,7 +104,7 @@ def test_rung18_breathing_delamination(device):
     peak_on, _ = dominant_peak(on, 1.5)
     assert f_open - bin_hz < peak_on < f_closed + bin_hz
     assert peak_on > peak_off  # closing faces stiffen the beam
-    face_size = np.sqrt(0.1 / 40 * 0.02)  # √area of a crack face (DESIGN §1.8: tolerance 1e-6 of the element size)
+    face_size = np.sqrt(0.1 / 40 * 0.02)  # √area of a crack face (PHYSICS §1.8: tolerance 1e-6 of the element size)
     assert on.max_penetration <= 1e-6 * face_size * (1 + 1e-6)
     assert on.energy_balance_error < 5e-3
     assert on.contact["active"].max() > 0 and on.contact_stats["nonconverged"] == 0

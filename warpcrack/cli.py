@@ -1,4 +1,4 @@
-"""The ``warpcrack`` command: run, modal, spectrum, render, info (DESIGN §2.5).
+"""The ``warpcrack`` command: run, modal, spectrum, render, info (ARCHITECTURE §2.5).
 
     warpcrack run SCENE [--out DIR] [--device D] [--quick] [--contact kinematic|penalty|off] [--restart]
     warpcrack modal SCENE [--modes N]

@@ -1,4 +1,4 @@
-"""Crack regions and splitting a mesh along them (DESIGN §1.7).
+"""Crack regions and splitting a mesh along them (PHYSICS §1.7).
 
 A crack (or delamination) is an internal surface of the body on which the mesh is split, so that its two faces can
 open, close and slide against each other (their contact is handled by ``warpcrack.contact``). ``split_crack`` takes
@@ -562,7 +562,7 @@ def _orient_region(points: np.ndarray, topo: _Topology, faces: np.ndarray, refer
 
 
 def split_crack(mesh: Mesh, region, name: str = "crack", allow_separation: bool = False) -> tuple[Mesh, Crack]:
-    """Split a mesh along a crack region (DESIGN §1.7).
+    """Split a mesh along a crack region (PHYSICS §1.7).
 
     Args:
         mesh: The mesh; it is not changed.

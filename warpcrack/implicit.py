@@ -22,7 +22,7 @@ Pairing: crack faces node-to-node through the twins of ``split_crack`` (conformi
 '+' face at the node; rigid planes node-to-plane. Friction is not implemented here (μ must be 0).
 
 Energies follow the trapezoidal identity, exact for Newmark average acceleration on a linear system:
-ΔE_kin + ΔE_int = Δu·½(F_n + F_{n+1}) for every force F, so the balance of DESIGN §1.9 closes to round-off
+ΔE_kin + ΔE_int = Δu·½(F_n + F_{n+1}) for every force F, so the balance of PHYSICS §1.9 closes to round-off
 when the active set is settled.
 """
 

@@ -51,7 +51,7 @@ def advance_clock(model, state):
 
 
 def integrate_central_difference(model, state, control, *, energy: bool, contact: int):
-    """The update that does everything per node (DESIGN §1.2 E2–E4): reads f_int, f_damp (and the penalty
+    """The update that does everything per node (PHYSICS §1.2 E2–E4): reads f_int, f_damp (and the penalty
     f_contact) and zeroes them; writes u, v_half, a, the work per node, f_ext_n / f_damp_n for the kinematic
     corrector, and with ``energy`` the energies at t_n into ``state.energy``. ``contact`` is a ``CONTACT_*`` mode."""
     kernel = ki.integrate_central_difference_kernel(energy=energy, alpha_damping=model.alpha > 0.0,
@@ -68,7 +68,7 @@ def integrate_central_difference(model, state, control, *, energy: bool, contact
 
 @dataclasses.dataclass
 class ListedNodes:
-    """The loaded or prescribed nodes of the split update (DESIGN §2.4) and their results of an increment.
+    """The loaded or prescribed nodes of the split update (ARCHITECTURE §2.4) and their results of an increment.
 
     Attributes:
         nodes: Node ids, int32, shape [listed_count].
@@ -137,7 +137,7 @@ def store_listed_nodes(model, state, listed: ListedNodes, *, contact: int):
 
 
 def correct_central_difference(model, state, forces, *, energy: bool):
-    """The corrector (DESIGN §1.8 step 5, E10) on the contact nodes: a = a* + M⁻¹ f_c, v, u, and the work terms.
+    """The corrector (PHYSICS §1.8 step 5, E10) on the contact nodes: a = a* + M⁻¹ f_c, v, u, and the work terms.
 
     ``forces`` carries the contact system's ``nodes`` (int32), ``inv_mass`` (1/m per dof, 0 on prescribed dofs),
     ``force_n`` and ``force_t`` [N] (zeroed by the corrector for the next increment).

@@ -1,4 +1,4 @@
-"""Amplitude curves and nodal loads (DESIGN §2.2 Control).
+"""Amplitude curves and nodal loads (ARCHITECTURE §2.2 Control).
 
 An amplitude is a dimensionless a(t) that scales a load or a prescribed velocity. The same curves are evaluated on
 the host (``evaluate``, for plots and tests) and on the device (``warpcrack.kernels.amplitude``).
@@ -175,7 +175,7 @@ class Tabular(Amplitude):
 
 @dataclasses.dataclass
 class Control:
-    """Loads at time t (DESIGN §2.2): nodal loads with amplitude curves, evaluated in the update kernel.
+    """Loads at time t (ARCHITECTURE §2.2): nodal loads with amplitude curves, evaluated in the update kernel.
 
     Attributes:
         load_offsets: CSR row offsets by node into the load entries, int32, shape [node_count + 1].

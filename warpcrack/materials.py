@@ -84,7 +84,7 @@ class Isotropic:
         return D
 
     def dilatational_wave_speed(self) -> float:
-        """c_d = √((λ+2μ)/ρ) [m/s] (DESIGN §1.3)."""
+        """c_d = √((λ+2μ)/ρ) [m/s] (PHYSICS §1.3)."""
         lam, mu = self.lame
         return math.sqrt((lam + 2.0 * mu) / self.rho)
 
@@ -193,7 +193,7 @@ def rotate_stiffness(D: np.ndarray, R: np.ndarray) -> np.ndarray:
 
 
 def max_wave_speed(D: np.ndarray, rho: float, directions: int = 2000) -> float:
-    """Largest phase speed √(λ_max(Γ(n))/ρ) over propagation directions n [m/s] (DESIGN §1.3, orthotropic).
+    """Largest phase speed √(λ_max(Γ(n))/ρ) over propagation directions n [m/s] (PHYSICS §1.3, orthotropic).
 
     Γ_ik = C_ijkl n_j n_l is the acoustic tensor; it is sampled over a Fibonacci sphere and the result is raised by
     0.5 % to stay an upper bound between samples.

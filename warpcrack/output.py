@@ -1,4 +1,4 @@
-"""Run outputs written as the run goes: nodal histories and the energy balance (DESIGN §1.9, §2.5).
+"""Run outputs written as the run goes: nodal histories and the energy balance (PHYSICS §1.9, ARCHITECTURE §2.5).
 
 Rows are gathered on the device on sampling steps, copied to the host in chunks and appended (and flushed) to CSV
 files, so a run that is stopped keeps everything it computed up to the last flush.
@@ -64,7 +64,7 @@ _QUANTITIES = (("u", "m"), ("v", "m/s"), ("a", "m/s^2"))
 
 @dataclasses.dataclass(frozen=True)
 class EnergyRecord:
-    """Energy balance at one time (DESIGN §1.9) [J]; ``balance_error`` is relative to the energy scale."""
+    """Energy balance at one time (PHYSICS §1.9) [J]; ``balance_error`` is relative to the energy scale."""
 
     time: float
     step: int
@@ -257,7 +257,7 @@ class HistoryRecorder:
 
 
 class ContactRecorder:
-    """Contact history on sampling steps (DESIGN §2.5): pairs, forces, iterations, penetrations.
+    """Contact history on sampling steps (ARCHITECTURE §2.5): pairs, forces, iterations, penetrations.
 
     Columns: t [s], active pairs, paired slaves, normal-correction iterations, Σ normal force [N], Σ friction force
     [N], residual penetration after the correction [m], predicted penetration before it [m].

@@ -1,4 +1,4 @@
-"""Off-screen renders and animations of a run directory's field frames (DESIGN §2.5, "Outputs").
+"""Off-screen renders and animations of a run directory's field frames (ARCHITECTURE §2.5, "Outputs").
 
 A run directory holds ``fields.pvd``, a ParaView collection whose ``DataSet`` entries point (relative to the run
 directory) at ``fields/frame_XXXXX.vtu``: the whole mesh at one time, reference coordinates as points, point data

@@ -1,5 +1,5 @@
 """Run a scene into a run directory: echoed scene, histories, energies, contact, field frames, spectra and
-``summary.json`` (DESIGN §2.5).
+``summary.json`` (ARCHITECTURE §2.5).
 
 Run directory layout::
 

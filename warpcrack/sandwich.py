@@ -1,4 +1,4 @@
-"""Parametric layered (sandwich) cantilever with a delamination between two adjacent layers (DESIGN: the
+"""Parametric layered (sandwich) cantilever with a delamination between two adjacent layers (PHYSICS §1: the
 method study's scene).
 
 The beam runs along x from the clamp (x = 0) to the free end (x = length), the layers stack along z from the

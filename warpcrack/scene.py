@@ -1,4 +1,4 @@
-"""Scene files (TOML): everything the Python API says, in a file a run can be reproduced from (DESIGN §2.5).
+"""Scene files (TOML): everything the Python API says, in a file a run can be reproduced from (ARCHITECTURE §2.5).
 
 A scene has these tables (all lengths in m, times in s, forces in N, moduli in Pa, densities in kg/m³); see
 README.md for the full reference and ``examples/scenes/`` for complete files::

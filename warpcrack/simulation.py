@@ -1,5 +1,5 @@
 """The run loop: an ``ExplicitSolver`` driven to a time with outputs, divergence checks and checkpoints
-(DESIGN §2.3, §2.5).
+(ARCHITECTURE §2.3, §2.5).
 
 ``Simulation(model, dt, outputs=Outputs(...), checks=Checks(...))`` groups what a run records (``Outputs``) and
 when it stops a run that has gone wrong (``Checks``) in two small frozen dataclasses, each validated when it is
@@ -176,7 +176,7 @@ class Simulation:
         safety: Safety factor on the element-wise stable step (default 0.9).
         force_dt: Allow a ``dt`` above the stable estimate (for stability studies).
         graphs: Run the plain steps between two outputs, checks or checkpoints from captured graphs (CUDA graphs
-            on a GPU, Warp's operation-stream replay on the CPU; DESIGN §2.4) where the model allows it (no
+            on a GPU, Warp's operation-stream replay on the CPU; ARCHITECTURE §2.4) where the model allows it (no
             contact, or kinematic contact in its one-launch form). False steps one by one.
         progress: Show a progress bar (default: only when stderr is a terminal).
         control: Loads (default ``model.control``).
@@ -446,7 +446,7 @@ class Simulation:
     def _exploded(self, rec) -> bool:
         """Stored energy far above the energy put in: an unstable mode growing (a passive system cannot do it).
 
-        Uses the kinetic energy of the conserved discrete form (DESIGN §1.9) and the strain energy, both at t_n,
+        Uses the kinetic energy of the conserved discrete form (PHYSICS §1.9) and the strain energy, both at t_n,
         against the initial energy plus the external work done before t_n.
         """
         stored = abs(rec.kinetic) + rec.internal + rec.hourglass

@@ -1,8 +1,8 @@
-"""Explicit central-difference solver (DESIGN §1.2, §2.3); the run loop with outputs and guards is
+"""Explicit central-difference solver (PHYSICS §1.2, ARCHITECTURE §2.3); the run loop with outputs and guards is
 ``warpcrack.simulation``.
 
-``ExplicitSolver.step`` reads like DESIGN §1.8: element forces → penalty forces → predictor → candidate update →
-normal correction → friction → corrector. Kernel variants are chosen when the solver is built (DESIGN §2.4) and
+``ExplicitSolver.step`` reads like PHYSICS §1.8: element forces → penalty forces → predictor → candidate update →
+normal correction → friction → corrector. Kernel variants are chosen when the solver is built (ARCHITECTURE §2.4) and
 their launches are recorded once (``warpcrack.integrate``), so a step costs a handful of pre-packed launches.
 """
 
@@ -34,7 +34,7 @@ GRAPH_MAX_STEPS = 64  # longest captured run of plain steps; a run of k steps re
 
 
 class ExplicitSolver:
-    """One explicit increment on a fixed model and state (DESIGN §1.2, §2.3).
+    """One explicit increment on a fixed model and state (PHYSICS §1.2, ARCHITECTURE §2.3).
 
     Args:
         model: The finalized model.
@@ -71,9 +71,9 @@ class ExplicitSolver:
                 for b in m.blocks]
 
     def _record_predictor(self, energy: bool) -> list:
-        """The predictor launches of one increment (DESIGN §1.8 step 1; the whole update without kinematic contact).
+        """The predictor launches of one increment (PHYSICS §1.8 step 1; the whole update without kinematic contact).
 
-        A step without energy bookkeeping and without gravity is split (DESIGN §2.4): the few loaded or prescribed
+        A step without energy bookkeeping and without gravity is split (ARCHITECTURE §2.4): the few loaded or prescribed
         nodes are updated apart by two small launches around one branch-free update over all nodes
         (``kernels.integrate``). Energy steps (and models with gravity) use the general update, which does
         everything per node.
@@ -94,7 +94,7 @@ class ExplicitSolver:
                                                        contact=self._contact_mode)]
 
     def step(self, energy: bool = False) -> None:
-        """Advance the state by one increment Δt_{n+1} (the clock's), DESIGN §1.8; ``energy`` also fills
+        """Advance the state by one increment Δt_{n+1} (the clock's), PHYSICS §1.8; ``energy`` also fills
         state.energy at t_n. The clock is advanced apart (``advance_clock``), after the outputs of step n."""
         contact = self.contact
         if energy:
@@ -130,7 +130,7 @@ class ExplicitSolver:
         """t_{n+1} = t_n + Δt_{n+1} on the device (after outputs of step n were sampled)."""
         self._advance.launch()
 
-    # --- graphs of plain steps (DESIGN §2.4) ------------------------------------------------------------------
+    # --- graphs of plain steps (ARCHITECTURE §2.4) ------------------------------------------------------------------
     @property
     def capturable(self) -> bool:
         """Whether plain steps (no energy, no outputs) can run as a captured graph: they need no host decision.

@@ -1,6 +1,6 @@
 """Amplitude-frequency curves of response histories, FRFs, peak and harmonic picking, spectrum plots.
 
-Built on numpy FFTs and scipy.signal windows. A breathing crack (DESIGN §1.11) makes the response of a mode sit
+Built on numpy FFTs and scipy.signal windows. A breathing crack (PHYSICS §1.11) makes the response of a mode sit
 between its crack-open and crack-closed modal frequencies, near the bilinear frequency ``2 f_o f_c / (f_o + f_c)``,
 and adds harmonics ``k f_0``: ``bilinear_frequency`` and ``find_harmonics`` check exactly that, ``plot_spectra``
 draws it and ``compare_spectra_table`` prints it. matplotlib is imported only inside ``plot_spectra``.
@@ -188,7 +188,7 @@ def bilinear_frequency(f_open, f_closed):
     """Frequency [Hz] of a bilinear (breathing-crack) oscillator: half a period at each stiffness.
 
     ``1/f = 1/(2 f_o) + 1/(2 f_c)``, i.e. ``2 f_o f_c / (f_o + f_c)`` (exact for a single-dof oscillator with
-    stiffness k_o on one side of equilibrium and k_c on the other; DESIGN §1.11). Works elementwise on arrays.
+    stiffness k_o on one side of equilibrium and k_c on the other; PHYSICS §1.11). Works elementwise on arrays.
 
     Args:
         f_open: Frequency with the crack open [Hz].

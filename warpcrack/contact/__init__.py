@@ -1,4 +1,4 @@
-"""Contact (DESIGN §1.7–1.10): settings and definitions (``settings``), the contact system of a model and its two
+"""Contact (PHYSICS §1.7–1.10): settings and definitions (``settings``), the contact system of a model and its two
 forms of the kinematic increment (``system``), and the launchers of the contact kernels, one module per kernel
 module: ``search`` (``kernels/contact_search.py``), ``kinematic`` (``kernels/contact_kinematic.py``), ``increment``
 (``kernels/contact_increment.py``), ``penalty`` (``kernels/contact_penalty.py``), ``output``

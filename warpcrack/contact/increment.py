@@ -1,4 +1,4 @@
-"""Launcher of the one-launch kinematic increment (``kernels/contact_increment.py``, DESIGN §1.8 steps 2–5) and the
+"""Launcher of the one-launch kinematic increment (``kernels/contact_increment.py``, PHYSICS §1.8 steps 2–5) and the
 one-launch form of the increment built from it (the CPU form; ``kinematic.PhasedIncrement`` is the device form)."""
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """Launchers of the kinematic contact kernels (``kernels/contact_kinematic.py``) and the launch-per-phase
-increment built from them (DESIGN §1.8 steps 2–4; the device form: each pass a parallel launch, the host reading
+increment built from them (PHYSICS §1.8 steps 2–4; the device form: each pass a parallel launch, the host reading
 the statistics between passes).
 
-Every launcher is recorded once (``record=True``: the arguments never change, DESIGN §2.4) and replayed.
+Every launcher is recorded once (``record=True``: the arguments never change, ARCHITECTURE §2.4) and replayed.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Launcher of the penalty contact kernel (``kernels/contact_penalty.py``, DESIGN §1.10, comparison only)."""
+"""Launcher of the penalty contact kernel (``kernels/contact_penalty.py``, PHYSICS §1.10, comparison only)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Contact settings and definitions (DESIGN §1.7, §1.8, §1.10): how a contact pair is enforced and what it joins.
+"""Contact settings and definitions (PHYSICS §1.7, §1.8, §1.10): how a contact pair is enforced and what it joins.
 
 Contacts are defined on the builder (``ModelBuilder.add_crack_contact``, ``add_rigid_plane``); the solver turns
 them into a ``warpcrack.contact.ContactSystem``.
@@ -26,7 +26,7 @@ class ContactSettings:
     """How a contact pair is enforced.
 
     Attributes:
-        method: ``"kinematic"`` (DESIGN §1.8, default) or ``"penalty"`` (§1.10, comparison only).
+        method: ``"kinematic"`` (PHYSICS §1.8, default) or ``"penalty"`` (§1.10, comparison only).
         mu: Coulomb friction coefficient μ ≥ 0 (0 skips the friction pass).
         weighting: ``"balanced"`` (each face acts once as slave with partition ½) or ``"master_slave"`` (the
             '−' face is slave, the '+' face master).
@@ -37,7 +37,7 @@ class ContactSettings:
             an element size (a delamination in vibration); a warning says when a slave has slid more than 20 %
             of its face size. Skips the search and the projections after the first increment.
         skin: Search skin [m]; default half the largest master face size.
-        tolerance: Residual penetration tolerance relative to the local element size (DESIGN: 1e-6).
+        tolerance: Residual penetration tolerance relative to the local element size (PHYSICS §1.8: 1e-6).
         max_iterations: Cap on the normal-correction iterations per increment.
         friction_iterations: Jacobi passes of the friction correction per increment.
         overclosure_steps: Increments over which an initial overclosure is removed.

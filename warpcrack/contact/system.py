@@ -1,5 +1,5 @@
 """The contact system of a model: its constraints on the device and the two ways to run a kinematic increment
-(DESIGN §1.7, §1.8, §1.10, §2.3).
+(PHYSICS §1.7, §1.8, §1.10, ARCHITECTURE §2.3).
 
 The contact definitions of a model become ``ContactSystem.directions`` (a slave set against a master face set or
 a rigid plane; two per crack with balanced weighting). The constraints of all directions are rows of one set of
@@ -7,7 +7,7 @@ device arrays (``c_face``, ``c_weight``, …; direction k at rows ``first`` … 
 faces rows of one set of face arrays. Candidate faces come from a Warp HashGrid search over the face centroids,
 rebuilt only when a crack node has moved more than half the search skin since the last build.
 
-One kinematic increment, DESIGN §1.8 steps 2–5, runs in one of two forms with the same per-constraint functions in
+One kinematic increment, PHYSICS §1.8 steps 2–5, runs in one of two forms with the same per-constraint functions in
 the same order (``fused``):
 
 * one launch (default on the CPU): ``increment(energy)``, corrector included. Warp runs a CPU kernel as a serial
@@ -112,7 +112,7 @@ class _Direction:
 
 @dataclasses.dataclass
 class ContactForces:
-    """What the corrector launch needs from the kinematic contact of an increment (DESIGN §1.8 step 5).
+    """What the corrector launch needs from the kinematic contact of an increment (PHYSICS §1.8 step 5).
 
     Attributes:
         nodes: The nodes any constraint touches, shape [count], int32.
@@ -132,7 +132,7 @@ class ContactForces:
 
 
 class ContactSystem:
-    """All contact pairs of a model, with the launches of one increment (DESIGN §2.3).
+    """All contact pairs of a model, with the launches of one increment (ARCHITECTURE §2.3).
 
     Attributes:
         directions: Slave→master sets (two per crack with balanced weighting).
@@ -354,7 +354,7 @@ class ContactSystem:
         self.rebuilds += 1
         self._stale = False
 
-    # --- kinematic increment, one launch (DESIGN §1.8 steps 2–5) ---------------------------------------------------
+    # --- kinematic increment, one launch (PHYSICS §1.8 steps 2–5) ---------------------------------------------------
     def increment(self, energy: bool) -> None:
         """Steps 2–5 on the predicted state (u*, v*, a*) in one launch, relaunched once after a candidate rebuild;
         ``energy`` also adds the contact terms to state.energy."""
@@ -414,7 +414,7 @@ class ContactSystem:
             stats, istats = self._read_stats()
         return stats, istats
 
-    # --- captured runs of increments (DESIGN §2.4) -----------------------------------------------------------------
+    # --- captured runs of increments (ARCHITECTURE §2.4) -----------------------------------------------------------------
     @property
     def capturable(self) -> bool:
         """Whether increments can be replayed from a graph: the one-launch kinematic increment needs no host."""
@@ -449,7 +449,7 @@ class ContactSystem:
 
     # --- penalty -----------------------------------------------------------------------------------------------
     def eval_penalty_forces(self, energy: bool) -> None:
-        """DESIGN §1.10: f_N = k_p δ from u_n into state.f_contact (before the update). The work of f_contact is
+        """PHYSICS §1.10: f_N = k_p δ from u_n into state.f_contact (before the update). The work of f_contact is
         booked by the nodal update like an external force's, so ``energy`` asks nothing more of this launch."""
         self._unread = False
         stats, istats = self._pair()
