@@ -3,7 +3,7 @@ and the device clock.
 
 One family: ``step_sizes`` gives the step sizes of an increment from the clock (with the first-step rule), the
 predictors (``integrate_central_difference``, the split update of ARCHITECTURE §2.4 ``integrate_listed_nodes`` +
-``integrate_free_nodes`` + ``store_listed_nodes``) share ``half_step_velocity`` (E3) and ``work_increments``, and the
+``integrate_free_nodes``) share ``half_step_velocity`` (E3) and ``work_increments``, and the
 corrector ``correct_node`` brings a predicted node up to date with its contact force.
 
 The clock is a float64 array of ``CLOCK_SLOTS`` slots ``[t_n, Δt_n, Δt_{n+1}, n]``: Δt_n = t_n − t_{n−1} (0 before
@@ -245,20 +245,19 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
 
 
 # --- the split update of a plain step (ARCHITECTURE §2.4) ---------------------------------------------------------------
-# A step without energy bookkeeping and without gravity runs the branch-free ``integrate_free_nodes`` over all nodes.
-# The few loaded or prescribed nodes (the "listed" ones) are updated apart: ``integrate_listed_nodes`` first, from
-# the state at t_n, into small arrays by list position (their u_{n+1}, v_{n+½}, a_n and the work the free update
-# also writes); then the free update (which gets them wrong, having no load or prescribed motion); then
-# ``store_listed_nodes`` puts the listed results in place. Every array holds what its name says, the free update
-# reads and writes per node exactly what it would without the listed nodes, and the listed nodes come out
-# bit-identical to ``integrate_central_difference``.
+# A step without energy bookkeeping and without gravity runs the branch-free ``integrate_free_nodes`` over all nodes
+# but the few loaded or prescribed ("listed") ones, which it skips by a one-byte flag per node; those are updated by
+# ``integrate_listed_nodes``, one thread each, with the general update's functions. The two launches touch disjoint
+# nodes, so every array holds what its name says at every point, the free update reads and writes per free node
+# exactly what it would without the listed nodes (and one flag), and the listed nodes come out bit-identical to
+# ``integrate_central_difference``.
 
 
 @functools.cache
 def integrate_listed_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: bool = True):
-    """``integrate_central_difference`` (without energy and gravity) on the listed nodes, one thread each; their
-    external work and f_ext_n go to the state directly (the free update does not write them), the rest into the
-    ``*_listed_out`` arrays by list position. Arguments as in ``integrate_central_difference_kernel``."""
+    """``integrate_central_difference`` (without energy and gravity) on the listed nodes — those with a load or a
+    prescribed dof — one thread each, written into the state like the free update writes every other node (which
+    skips these). Arguments as in ``integrate_central_difference_kernel``."""
 
     @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
     def integrate_listed_nodes(
@@ -273,64 +272,69 @@ def integrate_listed_nodes_kernel(alpha_damping: bool, contact: int = 0, damping
         control: ControlArrays,
         # In:
         clock_in: wp.array(dtype=wp.float64),
-        f_int_in: wp.array(dtype=wp.vec3),
-        f_damp_in: wp.array(dtype=wp.vec3),
-        f_contact_in: wp.array(dtype=wp.vec3),
-        u_in: wp.array(dtype=wp.vec3),
-        v_half_in: wp.array(dtype=wp.vec3),
-        w_damp_in: wp.array(dtype=wp.float64),
-        w_contact_in: wp.array(dtype=wp.float64),
         # Out:
+        f_int_out: wp.array(dtype=wp.vec3),
+        f_damp_out: wp.array(dtype=wp.vec3),
+        f_contact_out: wp.array(dtype=wp.vec3),
+        u_out: wp.array(dtype=wp.vec3),
+        v_half_out: wp.array(dtype=wp.vec3),
+        a_out: wp.array(dtype=wp.vec3),
         w_ext_out: wp.array(dtype=wp.float64),
+        w_damp_out: wp.array(dtype=wp.float64),
+        w_contact_out: wp.array(dtype=wp.float64),
         f_ext_n_out: wp.array(dtype=wp.vec3),
-        u_listed_out: wp.array(dtype=wp.vec3),
-        v_half_listed_out: wp.array(dtype=wp.vec3),
-        a_listed_out: wp.array(dtype=wp.vec3),
-        w_damp_listed_out: wp.array(dtype=wp.float64),
-        w_contact_listed_out: wp.array(dtype=wp.float64),
+        f_damp_n_out: wp.array(dtype=wp.vec3),
     ):
-        k = wp.tid()
-        i = nodes[k]
+        i = nodes[wp.tid()]
         t = clock_in[CLOCK_TIME]
         dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
         m = mass[i]
         f_e = nodal_external_force(i, t, control)
-        v_state = v_half_in[i]
+        v_state = v_half_out[i]
         f_d = wp.vec3(0.0)
         if wp.static(damping):
-            f_d = f_damp_in[i]
+            f_d = f_damp_out[i]
         if wp.static(alpha_damping):
             f_d += alpha * m * v_state
         f_c = wp.vec3(0.0)
         if wp.static(contact == CONTACT_PENALTY):
-            f_c = f_contact_in[i]
+            f_c = f_contact_out[i]
+            f_contact_out[i] = wp.vec3(0.0)
         acc, v_old, v_new, f_e = velocity_update(i, t, dt_next, h, lag, bc_mask, bc_velocity, bc_amplitude, control,
-                                                 m, v_state, f_e, f_int_in[i], f_d, f_c)
+                                                 m, v_state, f_e, f_int_out[i], f_d, f_c)
         du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
+        u_out[i] = u_out[i] + dt_next * v_new  # E4
         w_ext_out[i] = w_ext_out[i] + wp.float64(wp.dot(f_e, du))
+        if wp.static(damping):
+            w_damp_out[i] = w_damp_out[i] + wp.float64(wp.dot(f_d, du))
+        if wp.static(contact == CONTACT_PENALTY):
+            w_contact_out[i] = w_contact_out[i] + wp.float64(wp.dot(f_c, du))
         if wp.static(contact == CONTACT_KINEMATIC):
             f_ext_n_out[i] = f_e
-        u_listed_out[k] = u_in[i] + dt_next * v_new  # E4
-        v_half_listed_out[k] = v_new
-        a_listed_out[k] = acc
+            if wp.static(damping):
+                f_damp_n_out[i] = f_d
+        v_half_out[i] = v_new
+        a_out[i] = acc
+        f_int_out[i] = wp.vec3(0.0)
         if wp.static(damping):
-            w_damp_listed_out[k] = w_damp_in[i] + wp.float64(wp.dot(f_d, du))
-        if wp.static(contact == CONTACT_PENALTY):
-            w_contact_listed_out[k] = w_contact_in[i] + wp.float64(wp.dot(f_c, du))
+            f_damp_out[i] = wp.vec3(0.0)
 
     return integrate_listed_nodes
 
 
 @functools.cache
-def integrate_free_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: bool = True):
+def integrate_free_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: bool = True,
+                                skip_listed: bool = False):
     """The update of a node with no load, no prescribed dof and no gravity, without energy bookkeeping: the hot
-    loop over all nodes, without the branches of the general kernel. Arguments as in
-    ``integrate_central_difference_kernel``."""
+    loop over all nodes, without the branches of the general kernel. With ``skip_listed`` the nodes flagged in
+    ``listed`` (loaded or prescribed: ``integrate_listed_nodes`` updates them) are left alone — one byte read per
+    node. Arguments as in ``integrate_central_difference_kernel``."""
 
     @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
     def integrate_free_nodes(
         # Model:
         mass: wp.array(dtype=wp.float32),
+        listed: wp.array(dtype=wp.uint8),
         alpha: wp.float32,
         # In:
         clock_in: wp.array(dtype=wp.float64),
@@ -346,6 +350,9 @@ def integrate_free_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: 
         f_damp_n_out: wp.array(dtype=wp.vec3),
     ):
         i = wp.tid()
+        if wp.static(skip_listed):
+            if listed[i] != wp.uint8(0):
+                return
         dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
         m = mass[i]
         v_state = v_half_out[i]
@@ -376,41 +383,6 @@ def integrate_free_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: 
             f_damp_out[i] = wp.vec3(0.0)
 
     return integrate_free_nodes
-
-
-@functools.cache
-def store_listed_nodes_kernel(contact: int = 0, damping: bool = True):
-    """After ``integrate_free_nodes``: the listed nodes' u_{n+1}, v_{n+½}, a_n and work from
-    ``integrate_listed_nodes`` into the state. Arguments as in ``integrate_central_difference_kernel``."""
-
-    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
-    def store_listed_nodes(
-        # Model:
-        nodes: wp.array(dtype=wp.int32),
-        # In:
-        u_listed_in: wp.array(dtype=wp.vec3),
-        v_half_listed_in: wp.array(dtype=wp.vec3),
-        a_listed_in: wp.array(dtype=wp.vec3),
-        w_damp_listed_in: wp.array(dtype=wp.float64),
-        w_contact_listed_in: wp.array(dtype=wp.float64),
-        # Out:
-        u_out: wp.array(dtype=wp.vec3),
-        v_half_out: wp.array(dtype=wp.vec3),
-        a_out: wp.array(dtype=wp.vec3),
-        w_damp_out: wp.array(dtype=wp.float64),
-        w_contact_out: wp.array(dtype=wp.float64),
-    ):
-        k = wp.tid()
-        i = nodes[k]
-        u_out[i] = u_listed_in[k]
-        v_half_out[i] = v_half_listed_in[k]
-        a_out[i] = a_listed_in[k]
-        if wp.static(damping):
-            w_damp_out[i] = w_damp_listed_in[k]
-        if wp.static(contact == CONTACT_PENALTY):
-            w_contact_out[i] = w_contact_listed_in[k]
-
-    return store_listed_nodes
 
 
 # --- the corrector (PHYSICS §1.8 step 5) ---------------------------------------------------------------------------

@@ -215,7 +215,7 @@ FIELDS = ("u", "v_half", "a", "w_ext", "w_damp", "w_contact", "w_friction")
 def run_update(damped, contact, energy: bool, steps: int, device) -> dict:
     sim = wc.Simulation(split_update_model(damped, contact, device))
     solver = sim.solver
-    assert len(solver._predictor[False]) == 3 and len(solver._predictor[True]) == 1  # split / general update
+    assert len(solver._predictor[False]) == 2 and len(solver._predictor[True]) == 1  # split / general update
     for _ in range(steps):
         solver.step(energy=energy)
         solver.advance_clock()

@@ -109,8 +109,9 @@ def test_corrector_against_a_hand_computation(device):
 @pytest.mark.parametrize("damped", [True, False])
 def test_split_update_arrays_hold_what_they_say(device, damped):
     """After each kernel of the split update of a plain step the state holds real values: the listed (loaded or
-    prescribed) nodes' f_int is the internal force the elements computed until the free update consumes it, and
-    after the last launch every node equals the general update's result bit for bit."""
+    prescribed) nodes' launch consumes their f_int only (the free nodes keep the internal force the elements
+    computed until the free update consumes it), and after the last launch every node equals the general update's
+    result bit for bit."""
     import warpcrack as wc
     from conftest import beam_builder
 
@@ -132,7 +133,9 @@ def test_split_update_arrays_hold_what_they_say(device, damped):
                 c.launch()
             f_int = sim.state.f_int.numpy().copy()
             if split:
-                predictor[0].launch()  # the listed nodes: f_int untouched
+                predictor[0].launch()  # the listed nodes: their f_int consumed, every other one untouched
+                listed = solver._listed.nodes.numpy()
+                f_int[listed] = 0.0
                 np.testing.assert_array_equal(sim.state.f_int.numpy(), f_int)
             for c in predictor[1:] if split else predictor:
                 c.launch()

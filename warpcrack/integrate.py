@@ -15,7 +15,7 @@ import warp as wp
 from .kernels import integrate as ki
 
 __all__ = ["write_clock", "advance_clock", "integrate_central_difference", "ListedNodes", "listed_nodes",
-           "integrate_listed_nodes", "integrate_free_nodes", "store_listed_nodes", "correct_central_difference"]
+           "integrate_listed_nodes", "integrate_free_nodes", "correct_central_difference"]
 
 
 def write_clock(clock: wp.array, host: np.ndarray, *, time: float, dt_prev: float, dt_next: float,
@@ -68,23 +68,15 @@ def integrate_central_difference(model, state, control, *, energy: bool, contact
 
 @dataclasses.dataclass
 class ListedNodes:
-    """The loaded or prescribed nodes of the split update (ARCHITECTURE §2.4) and their results of an increment.
+    """The loaded or prescribed nodes of the split update (ARCHITECTURE §2.4).
 
     Attributes:
         nodes: Node ids, int32, shape [listed_count].
-        u: u_{n+1} [m], vec3, shape [listed_count].
-        v_half: v_{n+½} [m/s], vec3, shape [listed_count].
-        a: a_n [m/s²], vec3, shape [listed_count].
-        w_damp: Damping work per node up to this increment's end [J], float64, shape [listed_count].
-        w_contact: Penalty contact work per node likewise [J], float64, shape [listed_count].
+        flags: 1 on a listed node, 0 elsewhere (the free update skips the 1s), uint8, shape [node_count].
     """
 
     nodes: wp.array
-    u: wp.array
-    v_half: wp.array
-    a: wp.array
-    w_damp: wp.array
-    w_contact: wp.array
+    flags: wp.array
 
     @property
     def count(self) -> int:
@@ -92,48 +84,39 @@ class ListedNodes:
 
 
 def listed_nodes(model, control) -> ListedNodes | None:
-    """The nodes with a load or a prescribed dof (None if there are none), with their result buffers."""
-    ids = np.flatnonzero((model.bc_mask.numpy() != 0) | (np.diff(control.load_offsets.numpy()) > 0))
+    """The nodes with a load or a prescribed dof (None if there are none)."""
+    listed = (model.bc_mask.numpy() != 0) | (np.diff(control.load_offsets.numpy()) > 0)
+    ids = np.flatnonzero(listed)
     if ids.size == 0:
         return None
-    d, n = model.device, ids.size
+    d = model.device
     return ListedNodes(nodes=wp.array(ids.astype(np.int32), dtype=wp.int32, device=d),
-                       u=wp.zeros(n, dtype=wp.vec3, device=d), v_half=wp.zeros(n, dtype=wp.vec3, device=d),
-                       a=wp.zeros(n, dtype=wp.vec3, device=d), w_damp=wp.zeros(n, dtype=wp.float64, device=d),
-                       w_contact=wp.zeros(n, dtype=wp.float64, device=d))
+                       flags=wp.array(listed.astype(np.uint8), dtype=wp.uint8, device=d))
 
 
 def integrate_listed_nodes(model, state, control, listed: ListedNodes, *, contact: int):
-    """The general update of the listed nodes from the state at t_n: w_ext and f_ext_n into the state, u, v_half, a
-    and the damping / penalty work into ``listed`` (first of the three launches of the split update)."""
+    """The general update (loads, prescribed dofs) of the listed nodes from the state at t_n, into the state: the
+    part of the split update that ``integrate_free_nodes(..., listed)`` leaves out."""
     kernel = ki.integrate_listed_nodes_kernel(model.alpha > 0.0, contact, model.has_damping)
-    m, s, o = model, state, listed
-    return _launch(model, kernel, o.count, [
-        o.nodes, m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, float(m.alpha),
-        control.arrays,
-        s.clock, s.f_int, s.f_damp, s.f_contact, s.u, s.v_half, s.w_damp, s.w_contact,
-        s.w_ext, s.f_ext_n, o.u, o.v_half, o.a, o.w_damp, o.w_contact])
-
-
-def integrate_free_nodes(model, state, *, contact: int):
-    """The branch-free update of every node as if unloaded and free (the hot loop of a plain step): reads and
-    zeroes f_int, f_damp (and f_contact); writes u, v_half, a, the damping / penalty work and f_damp_n."""
-    kernel = ki.integrate_free_nodes_kernel(model.alpha > 0.0, contact, model.has_damping)
     m, s = model, state
+    return _launch(model, kernel, listed.count, [
+        listed.nodes, m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, float(m.alpha),
+        control.arrays,
+        s.clock,
+        s.f_int, s.f_damp, s.f_contact, s.u, s.v_half, s.a, s.w_ext, s.w_damp, s.w_contact, s.f_ext_n, s.f_damp_n])
+
+
+def integrate_free_nodes(model, state, listed: ListedNodes | None = None, *, contact: int):
+    """The branch-free update of every node as unloaded and free (the hot loop of a plain step), skipping the
+    ``listed`` ones if given: reads and zeroes f_int, f_damp (and f_contact); writes u, v_half, a, the damping /
+    penalty work and f_damp_n."""
+    kernel = ki.integrate_free_nodes_kernel(model.alpha > 0.0, contact, model.has_damping, listed is not None)
+    m, s = model, state
+    flags = listed.flags if listed is not None else wp.zeros(1, dtype=wp.uint8, device=model.device)
     return _launch(model, kernel, m.node_count, [
-        m.mass, float(m.alpha),
+        m.mass, flags, float(m.alpha),
         s.clock,
         s.f_int, s.f_damp, s.f_contact, s.u, s.v_half, s.a, s.w_damp, s.w_contact, s.f_damp_n])
-
-
-def store_listed_nodes(model, state, listed: ListedNodes, *, contact: int):
-    """The listed nodes' results into the state, after ``integrate_free_nodes``."""
-    kernel = ki.store_listed_nodes_kernel(contact, model.has_damping)
-    s, o = state, listed
-    return _launch(model, kernel, o.count, [
-        o.nodes,
-        o.u, o.v_half, o.a, o.w_damp, o.w_contact,
-        s.u, s.v_half, s.a, s.w_damp, s.w_contact])
 
 
 def correct_central_difference(model, state, forces, *, energy: bool):

@@ -74,7 +74,7 @@ class ExplicitSolver:
         """The predictor launches of one increment (PHYSICS §1.8 step 1; the whole update without kinematic contact).
 
         A step without energy bookkeeping and without gravity is split (ARCHITECTURE §2.4): the few loaded or prescribed
-        nodes are updated apart by two small launches around one branch-free update over all nodes
+        nodes are updated by one small launch, the others by one branch-free update over all nodes that skips them
         (``kernels.integrate``). Energy steps (and models with gravity) use the general update, which does
         everything per node.
         """
@@ -82,11 +82,10 @@ class ExplicitSolver:
         if energy or np.any(m.gravity != 0.0):
             return self._general_predictor(energy)
         mode = self._contact_mode
-        free = integrate.integrate_free_nodes(m, s, contact=mode)
+        free = integrate.integrate_free_nodes(m, s, self._listed, contact=mode)
         if self._listed is None:
             return [free]
-        return [integrate.integrate_listed_nodes(m, s, c, self._listed, contact=mode), free,
-                integrate.store_listed_nodes(m, s, self._listed, contact=mode)]
+        return [integrate.integrate_listed_nodes(m, s, c, self._listed, contact=mode), free]
 
     def _general_predictor(self, energy: bool) -> list:
         """The predictor that does everything per node (loads, prescribed motion, gravity, energy terms)."""
