@@ -21,6 +21,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
 
 import warpcrack as wc  # noqa: E402
+from warpcrack.kernels.integrate import CLOCK_SLOTS  # noqa: E402
 from warpcrack.materials import MATERIALS, orientation_matrix  # noqa: E402
 from warpcrack.mesh import Layer, box_mesh  # noqa: E402
 
@@ -128,7 +129,7 @@ def main(argv=None):
     # recorded launches vs plain wp.launch: the per-launch Python cost, on a one-thread kernel
     from warpcrack.kernels.integrate import advance_clock
 
-    clock = wp.zeros(4, dtype=wp.float64, device="cpu")
+    clock = wp.zeros(CLOCK_SLOTS, dtype=wp.float64, device="cpu")
     rec = wp.launch(advance_clock, dim=1, inputs=[clock], device="cpu", record_cmd=True)
     reps = 20000
     t0 = time.perf_counter()

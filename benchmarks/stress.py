@@ -30,6 +30,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "examples"))
 
 import warpcrack as wc  # noqa: E402
+from warpcrack import faces  # noqa: E402
 from warpcrack.materials import MATERIALS  # noqa: E402
 from warpcrack.mesh import Layer, box_mesh  # noqa: E402
 from warpcrack.modal import bending_modes, critical_time_step, modal_analysis  # noqa: E402
@@ -80,7 +81,7 @@ def breathing(quick):
                         progress=False)
     t0 = time.perf_counter()
     r = sim.run(steps=steps)
-    size = float(np.sqrt(np.min(_face_areas(model.coords, built.crack.plus_faces))))
+    size = float(np.min(faces.sizes(model.coords[built.crack.plus_faces])))
     return {"steps": steps, "simulated_s": r.time, "wall_s": time.perf_counter() - t0,
             "energy_balance_error": r.energy_balance_error, "max_penetration_m": r.max_penetration,
             "face_size_m": size, "max_penetration_over_size": r.max_penetration / size,
@@ -88,11 +89,6 @@ def breathing(quick):
             "friction_dissipated_J": float(r.energy["friction_dissipated_J"][-1]),
             "nonconverged_steps": r.contact_stats["nonconverged"], "max_active_pairs": int(r.contact["active"].max())
             if r.contact else 0}
-
-
-def _face_areas(points, faces):
-    a, b, c, d = (points[faces[:, k]] for k in range(4))
-    return 0.5 * (np.linalg.norm(np.cross(b - a, c - a), axis=1) + np.linalg.norm(np.cross(c - a, d - a), axis=1))
 
 
 def stiffness_ratio(quick):

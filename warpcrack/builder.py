@@ -16,7 +16,7 @@ from .elements import ELEMENT_TYPES, element_type
 from .loads import Amplitude, Constant, LoadError, build_control
 from .materials import Orthotropic, max_wave_speed, rotate_stiffness
 from .model import ElementBlock, Model
-from .validation import ModelError, _xyz, dof_mask, is_real, resolve_nodes, vector3
+from .validation import ModelError, xyz, dof_mask, is_real, resolve_nodes, vector3
 
 __all__ = ["ModelBuilder"]
 
@@ -283,7 +283,7 @@ class ModelBuilder:
         # the one upload: nodal arrays, each block's typed arrays, the loads
         with wp.ScopedDevice(model.device):
             self._upload(model, shape_data, bc_amp)
-            model.control = build_control(model.node_count, *entries, amplitudes, loads)
+            model.control = build_control(model.node_count, *entries, amplitudes, loads, device=model.device)
         log.info("model: %d nodes, %d elements, stable Δt %.4g s (%s)", model.node_count, model.element_count,
                  model.stable_dt, model.describe_element(model.critical_element))
         return model
@@ -356,7 +356,7 @@ class ModelBuilder:
                 clash = prior[(bc_vel[prior, c] != vel[c]) | (bc_amp[prior] != k)]
                 if clash.size:
                     raise ModelError(f"{where}: dof {'xyz'[c]} of {clash.size} node(s) (first {clash[:5].tolist()}, "
-                                     f"{_xyz(coords[clash[0]])}) is already prescribed with another value or "
+                                     f"{xyz(coords[clash[0]])}) is already prescribed with another value or "
                                      f"amplitude (v_{'xyz'[c]} = {bc_vel[clash[0], c]:.6g} m/s there) by an earlier "
                                      "fix()/prescribe_velocity(); a dof takes one prescription. Leave these dofs out "
                                      "of one of them (dofs=) or split the node sets.")
@@ -415,11 +415,11 @@ class ModelBuilder:
     def _upload(self, model: Model, shape_data: list, bc_amp: np.ndarray) -> None:
         """Nodal arrays and every block's typed arrays to the current device."""
         f32 = np.float32
-        model.x0 = wp.array(model.coords.astype(f32), dtype=wp.vec3)
-        model.mass = wp.array(model.mass_host.astype(f32), dtype=wp.float32)
-        model.bc_mask = wp.array(model.bc_mask_host, dtype=wp.int32)
-        model.bc_velocity = wp.array(model.bc_velocity_host.astype(f32), dtype=wp.vec3)
-        model.bc_amplitude = wp.array(bc_amp, dtype=wp.int32)
+        model.x0 = wp.array(model.coords.astype(f32), dtype=wp.vec3, device=model.device)
+        model.mass = wp.array(model.mass_host.astype(f32), dtype=wp.float32, device=model.device)
+        model.bc_mask = wp.array(model.bc_mask_host, dtype=wp.int32, device=model.device)
+        model.bc_velocity = wp.array(model.bc_velocity_host.astype(f32), dtype=wp.vec3, device=model.device)
+        model.bc_amplitude = wp.array(bc_amp, dtype=wp.int32, device=model.device)
         for b, data in zip(self.blocks, shape_data):
             b.arrays = b.formulation.upload(model, b, data)
 

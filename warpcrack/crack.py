@@ -47,6 +47,7 @@ import numpy as np
 
 from . import faces as face_geometry
 from .mesh import Mesh, MeshError
+from .validation import xyz
 
 __all__ = ["Crack", "FaceRegion", "LOCAL_FACES", "NodeSetRegion", "PlaneRegion", "split_crack"]
 
@@ -64,10 +65,6 @@ FACE_CELL_TYPE = {"hexahedron": "quad", "tetra": "triangle"}
 
 _GEOMETRIC_TOLERANCE = 1e-6  # relative to the local element size: a node this close to a plane lies on it
 _LISTED = 8  # how many ids / coordinates an error message lists
-
-
-def _xyz(x) -> str:
-    return "(" + ", ".join(f"{v:.6g}" for v in np.asarray(x, dtype=float).ravel()) + ")"
 
 
 def _ids(ids) -> str:
@@ -284,8 +281,8 @@ class PlaneRegion:
             off = np.abs((polygon - point) @ self.normal)
             if off.max() > _GEOMETRIC_TOLERANCE * max(size, np.abs(polygon).max()):
                 k = int(np.argmax(off))
-                raise MeshError(f"PlaneRegion: polygon corner {k} at {_xyz(polygon[k])} lies {off[k]:.3g} m off the "
-                                f"plane through {_xyz(point)} with normal {_xyz(self.normal)}; give corners on the "
+                raise MeshError(f"PlaneRegion: polygon corner {k} at {xyz(polygon[k])} lies {off[k]:.3g} m off the "
+                                f"plane through {xyz(point)} with normal {xyz(self.normal)}; give corners on the "
                                 "plane.")
             uv = self.uv(polygon)
             area = 0.5 * np.sum(uv[:, 0] * np.roll(uv[:, 1], -1) - np.roll(uv[:, 0], -1) * uv[:, 1])
@@ -361,14 +358,14 @@ class PlaneRegion:
     def describe(self) -> str:
         if self._label:
             return self._label
-        text = f"the plane through {_xyz(self.point)} with normal {_xyz(self.normal)}"
+        text = f"the plane through {xyz(self.point)} with normal {xyz(self.normal)}"
         if self.polygon is not None:
             text += f", limited to the polygon with corners {np.round(self.polygon, 9).tolist()}"
         elif self.rectangle is not None:
             e_u, e_v = self.basis
             (u0, u1), (v0, v1) = self.rectangle
-            text += (f", limited to u ∈ [{u0:.6g}, {u1:.6g}], v ∈ [{v0:.6g}, {v1:.6g}] (u along {_xyz(e_u)}, v "
-                     f"along {_xyz(e_v)} from the point)")
+            text += (f", limited to u ∈ [{u0:.6g}, {u1:.6g}], v ∈ [{v0:.6g}, {v1:.6g}] (u along {xyz(e_u)}, v "
+                     f"along {xyz(e_v)} from the point)")
         return text
 
     def _inside(self, uv: np.ndarray, tol: np.ndarray) -> np.ndarray:
@@ -419,8 +416,8 @@ class PlaneRegion:
             e_u, e_v = self.basis
             return (f"split_crack: {where} touches nothing: {candidates.size} element face(s) lie on the plane, but "
                     f"none has its centroid inside the polygon/rectangle; their centroids span u ∈ [{u0:.6g}, "
-                    f"{u1:.6g}], v ∈ [{v0:.6g}, {v1:.6g}] (u along {_xyz(e_u)}, v along {_xyz(e_v)} from "
-                    f"{_xyz(self.point)}). Enlarge the polygon/rectangle or move it over the mesh.")
+                    f"{u1:.6g}], v ∈ [{v0:.6g}, {v1:.6g}] (u along {xyz(e_u)}, v along {xyz(e_v)} from "
+                    f"{xyz(self.point)}). Enlarge the polygon/rectangle or move it over the mesh.")
         axis = _axis_name(self.normal)
         coordinate = axis if axis else "n·x"
         level = float(self.point @ self.normal)
@@ -534,7 +531,7 @@ def _orient_region(points: np.ndarray, topo: _Topology, faces: np.ndarray, refer
         bad = int(np.flatnonzero(label[:F] == label[F:])[0])
         raise MeshError(f"{where}: the region cannot be oriented (it is one-sided, like a Möbius strip), e.g. at "
                         f"the face of element {topo.face_elements[faces[bad], 0]} at "
-                        f"{_xyz(points[nodes[bad]].mean(axis=0))}; a crack needs two distinct sides.")
+                        f"{xyz(points[nodes[bad]].mean(axis=0))}; a crack needs two distinct sides.")
     patch_count, patch = _components(F, f, g)
     root = np.full(patch_count, F, dtype=np.int64)
     np.minimum.at(root, patch, np.arange(F))  # the first face of each patch
@@ -551,7 +548,7 @@ def _orient_region(points: np.ndarray, topo: _Topology, faces: np.ndarray, refer
     if unclear.size:
         log.warning("%s: %d connected patch(es) of the region have a mean normal nearly perpendicular to the "
                     "reference direction %s, so their '+' and '−' sides were chosen by a small margin; pass normal= "
-                    "with the region to choose them.", where, unclear.size, _xyz(reference))
+                    "with the region to choose them.", where, unclear.size, xyz(reference))
     turn = np.where(along[patch] < 0.0, -1.0, 1.0)
     sign, area = sign * turn, area * turn[:, None]
     minus = np.where(sign > 0.0, 0, 1)
@@ -652,7 +649,7 @@ def _refuse_outer_faces(points: np.ndarray, topo: _Topology, faces: np.ndarray, 
     if outer.size:
         e, lf = topo.face_elements[outer, 0], topo.face_local[outer, 0]
         centres = points[topo.face_nodes[outer]].mean(axis=1)
-        listed = "; ".join(f"element {a} face {b} at {_xyz(c)}" for a, b, c in
+        listed = "; ".join(f"element {a} face {b} at {xyz(c)}" for a, b, c in
                            zip(e[:_LISTED].tolist(), lf[:_LISTED].tolist(), centres[:_LISTED]))
         raise MeshError(f"{where}: {outer.size} of its {faces.size} face(s) lie on the outer surface of the body, not "
                         f"between two elements ({listed}). Surface faces are free already; a crack must be an "
@@ -669,7 +666,7 @@ def _front_and_mouth(points: np.ndarray, topo: _Topology, faces: np.ndarray, whe
     if edge_count.max() > 2:
         bad = keys[edge_count > 2][0]
         a, b = divmod(int(bad), n)
-        raise MeshError(f"{where}: the edge between nodes {a} at {_xyz(points[a])} and {b} at {_xyz(points[b])} is "
+        raise MeshError(f"{where}: the edge between nodes {a} at {xyz(points[a])} and {b} at {xyz(points[b])} is "
                         f"shared by {edge_count.max()} region faces; a crack must be a surface whose edges join at "
                         "most two faces (no T-junctions or fins). Split such regions into separate cracks.")
     boundary_edges = keys[edge_count == 1]
@@ -733,7 +730,7 @@ def _plus_side_entries(mesh: Mesh, topo: _Topology, faces: np.ndarray, split: np
     both = np.flatnonzero(plus_side & minus_side)
     if both.size:
         nodes = np.unique(flat[entries[np.isin(component, both)]])
-        listed = "; ".join(f"node {i} at {_xyz(mesh.points[i])}" for i in nodes[:_LISTED])
+        listed = "; ".join(f"node {i} at {xyz(mesh.points[i])}" for i in nodes[:_LISTED])
         raise MeshError(f"{where}: the region does not separate the elements around {nodes.size} of its node(s) "
                         f"({listed}): elements of its '+' and '−' sides there are joined through element faces that "
                         "are not region faces. The region must be a surface that separates the elements around each "
@@ -767,7 +764,7 @@ def _check_pieces(mesh: Mesh, topo: _Topology, faces: np.ndarray, allow_separati
     else:
         corners = points[cells[cut_elements]].reshape(-1, 3)
         lo, hi = corners.min(axis=0), corners.max(axis=0)
-        message += (f"; the smaller piece(s) hold {cut_elements.size} elements in the box {_xyz(lo)}–{_xyz(hi)}"
+        message += (f"; the smaller piece(s) hold {cut_elements.size} elements in the box {xyz(lo)}–{xyz(hi)}"
                     f" (elements {_ids(cut_elements)})")
     if allow_separation:
         log.info("%s.", message)

@@ -216,9 +216,10 @@ class Control:
         return f
 
 
-def build_control(n, entries_node, entries_force, entries_amp, amplitudes, loads) -> Control:
+def build_control(n, entries_node, entries_force, entries_amp, amplitudes, loads, device=None) -> Control:
     """Control of ``n`` nodes from the load entries (node, force at amplitude 1, amplitude index) and the amplitude
-    curves: the entries sorted into CSR rows by node, the curves' kinds, parameters and tables packed for the device."""
+    curves: the entries sorted into CSR rows by node, the curves' kinds, parameters and tables packed for ``device``
+    (None: Warp's current device)."""
     if entries_node:
         node = np.concatenate(entries_node)
         force = np.concatenate(entries_force)
@@ -244,13 +245,13 @@ def build_control(n, entries_node, entries_force, entries_amp, amplitudes, loads
             p = a.params()
             params[k, :len(p)] = p
     return Control(
-        load_offsets=wp.array(offsets, dtype=wp.int32),
-        load_force=wp.array(force[order].astype(np.float32).reshape(-1, 3), dtype=wp.vec3),
-        load_amplitude=wp.array(amp[order], dtype=wp.int32),
-        amp_kind=wp.array(kinds, dtype=wp.int32),
-        amp_params=wp.array(params, dtype=wp.float64),
-        table_t=wp.array(np.asarray(tt), dtype=wp.float64),
-        table_v=wp.array(np.asarray(tv), dtype=wp.float64),
+        load_offsets=wp.array(offsets, dtype=wp.int32, device=device),
+        load_force=wp.array(force[order].astype(np.float32).reshape(-1, 3), dtype=wp.vec3, device=device),
+        load_amplitude=wp.array(amp[order], dtype=wp.int32, device=device),
+        amp_kind=wp.array(kinds, dtype=wp.int32, device=device),
+        amp_params=wp.array(params, dtype=wp.float64, device=device),
+        table_t=wp.array(np.asarray(tt), dtype=wp.float64, device=device),
+        table_v=wp.array(np.asarray(tv), dtype=wp.float64, device=device),
         amplitudes=amplitudes,
         loads=loads,
     )

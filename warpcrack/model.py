@@ -13,6 +13,7 @@ import warp as wp
 
 from .elements import ElementFormulation, element_type
 from .kernels.energy import ENERGY_SLOTS
+from .kernels.integrate import CLOCK_SLOTS
 from .loads import Control
 from .materials import Isotropic, Orthotropic
 from .validation import ModelError, resolve_nodes
@@ -113,7 +114,7 @@ class State:
         self.f_contact = wp.zeros(nc, dtype=wp.vec3, device=d)
         self.w_contact = wp.zeros(nc, dtype=wp.float64, device=d)
         self.w_friction = wp.zeros(nc, dtype=wp.float64, device=d)
-        self.clock = wp.zeros(4, dtype=wp.float64, device=d)
+        self.clock = wp.zeros(CLOCK_SLOTS, dtype=wp.float64, device=d)
 
 
 class Model:

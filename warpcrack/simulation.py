@@ -22,6 +22,7 @@ import numpy as np
 import warp as wp
 
 from . import integrate
+from .kernels.integrate import CLOCK_SLOTS
 from .model import Model, State
 from .output import (ContactRecorder, CrackPointRecorder, EnergyRecorder, FieldWriter, HistoryRecorder,
                      energy_record, truncate_csv)
@@ -219,7 +220,7 @@ class Simulation:
         self.graphs = bool(graphs)
         self.step_count = 0
         self.time = 0.0
-        self._clock_host = np.zeros(4)
+        self._clock_host = np.zeros(CLOCK_SLOTS)
         self._set_clock(dt_prev=0.0, dt_next=self.dt)
         self.max_residual_penetration = 0.0
         self._checkpointing = bool(outputs.checkpoint_interval and outputs.dir)
@@ -387,7 +388,8 @@ class Simulation:
         meta = {"step_count": self.step_count, "time": self.time, "dt": self.dt,
                 "node_count": self.model.node_count, "element_count": self.model.element_count,
                 "energy": self.energy.state(), "max_residual_penetration": self.max_residual_penetration,
-                "contact": {"rebuilds": c.rebuilds, "nonconverged": c.nonconverged} if c is not None else None}
+                "contact": {"rebuilds": c.rebuilds, "nonconverged": c.nonconverged, "slid": c.slid}
+                if c is not None else None}
         tmp = path + ".tmp.npz"
         np.savez(tmp, meta=np.array(json.dumps(meta)), **data)
         os.replace(tmp, path)
@@ -423,6 +425,7 @@ class Simulation:
         c = self.solver.contact
         if c is not None and ckpt.get("contact"):
             c.rebuilds, c.nonconverged = ckpt["contact"]["rebuilds"], ckpt["contact"]["nonconverged"]
+            c.slid = ckpt["contact"].get("slid", 0)  # checkpoints written before it was kept hold none
 
     def _check_energy(self, record: bool) -> None:
         values = self.state.energy.numpy()

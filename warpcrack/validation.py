@@ -18,7 +18,7 @@ from .materials import Isotropic, MaterialError, Orthotropic
 __all__ = ["ModelError", "dof_mask", "is_real", "vector3", "node_ids", "resolve_nodes", "connectivity_array",
            "check_material", "hourglass_options", "orientation_of", "check_connectivity",
            "check_node_sets", "check_crack_nodes", "check_element_geometry", "penalty_time_step",
-           "warn_coincident_nodes", "_warn_crack_overclosure", "warn_rigid_drift"]
+           "warn_coincident_nodes", "_warn_crack_overclosure", "warn_rigid_drift", "xyz"]
 
 log = logging.getLogger(__name__)
 
@@ -33,7 +33,8 @@ class ModelError(ValueError):
     """Invalid model input: what is wrong, where, and what to do."""
 
 
-def _xyz(x) -> str:
+def xyz(x) -> str:
+    """A point or vector for a message: "(x, y, z)" with 6 significant digits."""
     return "(" + ", ".join(f"{v:.6g}" for v in np.asarray(x, dtype=float).ravel()) + ")"
 
 
@@ -209,7 +210,7 @@ def check_connectivity(blocks, coords: np.ndarray) -> None:
         used[c.ravel()] = True
     unused = np.flatnonzero(~used)
     if unused.size:
-        shown = "; ".join(f"node {i} at {_xyz(coords[i])}" for i in unused[:3])
+        shown = "; ".join(f"node {i} at {xyz(coords[i])}" for i in unused[:3])
         raise ModelError(f"finalize: {unused.size} node(s) belong to no element (first ids "
                          f"{unused[:8].tolist()}; {shown}); they would have no mass. Remove them from the mesh "
                          "(warpcrack.mesh.read_mesh drops such nodes) or add the elements that use them.")
@@ -287,7 +288,7 @@ def warn_coincident_nodes(model, twins: np.ndarray) -> None:
     if pairs.size == 0:
         return
     pairs = pairs[np.lexsort(pairs.T[::-1])]
-    shown = "; ".join(f"nodes {a} and {b} at {_xyz(model.coords[a])}" for a, b in pairs[:4].tolist())
+    shown = "; ".join(f"nodes {a} and {b} at {xyz(model.coords[a])}" for a, b in pairs[:4].tolist())
     warnings.warn(f"finalize: {pairs.shape[0]} pair(s) of distinct nodes lie at the same place (within "
                   f"{tol:.3g} m) and are not twins of a crack: {shown}. Elements on either side of such nodes are "
                   "not connected (an unmerged mesh: the body falls apart there). Merge duplicate nodes in the mesher "
@@ -330,7 +331,7 @@ def _warn_crack_overclosure(model) -> None:
         node = int(slaves[k])
         warnings.warn(f"crack '{getattr(crack, 'name', 'crack')}': its two faces overlap in the initial mesh by up "
                       f"to {depth[k]:.3g} m ({rel[k]:.3g} × the face size {size[f[k]]:.3g} m) at node {node} at "
-                      f"{_xyz(X[node])}; "
+                      f"{xyz(X[node])}; "
                       f"{deep.size} node(s) of its '−' face lie more than {_OVERCLOSURE:g} × the face size beyond "
                       f"the '+' face. The contact removes this overclosure gradually, over overclosure_steps = "
                       f"{c.settings.overclosure_steps} increments, which pushes the faces apart and puts energy in. "
@@ -373,7 +374,7 @@ def check_element_geometry(b, Xs: np.ndarray, inverse: np.ndarray, model) -> Non
         node = int(b.connectivity[k, corner])
         state = "valid" if d[0] > t else "not valid either"
         what = (f"too distorted: det J = {d[j]:.3g} m³ at the Gauss point (ξ, η, ζ) = "
-                f"{_xyz(np.round(points[j], 3))} next to its node {corner} ({model.describe_node(node)}), though it "
+                f"{xyz(np.round(points[j], 3))} next to its node {corner} ({model.describe_node(node)}), though it "
                 f"is {state} at its centre (det J = {d[0]:.3g} m³); {int(at.sum())} of its {points.shape[0]} "
                 "integration points (centre included) are non-positive",
                 "Improve the mesh there (move that node, split the element, or re-mesh).")

@@ -441,10 +441,10 @@ class ContactSystem:
             log.warning("contact: a crack node moved %.3g m (more than the search skin %.3g m) inside a captured "
                         "run of increments; candidate faces may have been missed there. Run with graphs=False or a "
                         "larger ContactSettings.skin for motions this fast.", stale, self.skin)
+        if istats[kk.ISTAT_SLID]:  # before a rebuild, which zeroes the statistics
+            self._report_sliding()
         if stale > 0.5 * self.skin:
             self.rebuild()
-        if istats[kk.ISTAT_SLID]:
-            self._report_sliding()
         return float(stats[kk.STAT_RESIDUAL_RUN])
 
     # --- penalty -----------------------------------------------------------------------------------------------

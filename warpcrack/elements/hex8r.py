@@ -205,15 +205,17 @@ class Hex8R(Hexahedron):
             axis_aligned = bool(np.abs(off_diagonal).max() <= PARALLELEPIPED_TOLERANCE * np.abs(grad).max())
         lam_mu = block.material.lame if isinstance(block.material, Isotropic) else (0.0, 0.0)
         return Hex8RArrays(
-            elem_nodes=wp.array(block.connectivity.astype(np.int32), dtype=wp.int32),
-            elem_shape=wp.array(block.elem_shape, dtype=wp.int32),
-            shape_b=wp.array(grad.astype(f32), dtype=wp.vec3),
-            shape_gamma=wp.array(data.hourglass_vectors.astype(f32), dtype=wp.vec4),
-            shape_volume=wp.array(V.astype(f32), dtype=wp.float32),
-            shape_hourglass=wp.array(data.hourglass.astype(f32), dtype=wp.float32),
-            shape_lame=wp.array(np.tile(np.asarray(lam_mu, dtype=f32), (S, 1)), dtype=wp.vec2),
-            shape_D=wp.array(np.broadcast_to(block.D.astype(f32), (S, 6, 6)).copy(), dtype=mat66),
-            shape_bulk=wp.array(bulk.astype(f32), dtype=wp.float32),
+            elem_nodes=wp.array(block.connectivity.astype(np.int32), dtype=wp.int32, device=model.device),
+            elem_shape=wp.array(block.elem_shape, dtype=wp.int32, device=model.device),
+            shape_b=wp.array(grad.astype(f32), dtype=wp.vec3, device=model.device),
+            shape_gamma=wp.array(data.hourglass_vectors.astype(f32), dtype=wp.vec4, device=model.device),
+            shape_volume=wp.array(V.astype(f32), dtype=wp.float32, device=model.device),
+            shape_hourglass=wp.array(data.hourglass.astype(f32), dtype=wp.float32, device=model.device),
+            shape_lame=wp.array(np.tile(np.asarray(lam_mu, dtype=f32), (S, 1)), dtype=wp.vec2,
+                                device=model.device),
+            shape_D=wp.array(np.broadcast_to(block.D.astype(f32), (S, 6, 6)).copy(), dtype=mat66,
+                             device=model.device),
+            shape_bulk=wp.array(bulk.astype(f32), dtype=wp.float32, device=model.device),
             parallelepiped=data.parallelepiped,
             axis_aligned=axis_aligned,
         )

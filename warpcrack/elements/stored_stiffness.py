@@ -49,12 +49,12 @@ class StoredStiffnessArrays:
     """Bulk-viscosity coefficient b1 ρ c_d L_e V [Pa·s·m³] (0 without bulk viscosity), shape [S], float32."""
 
 
-def stiffness_columns(K) -> wp.array:
+def stiffness_columns(K, device=None) -> wp.array:
     """Device layout of stored K_e (S, n, n) for ``kernels.stored_stiffness``: (S, n, n/4) vec4d, column c of each
-    K_e as n/4 consecutive 4-vectors (on the current device)."""
+    K_e as n/4 consecutive 4-vectors, on ``device`` (None: Warp's current device)."""
     K = np.asarray(K, dtype=np.float64)
     columns = np.ascontiguousarray(np.swapaxes(K, 1, 2)).reshape(K.shape[0], K.shape[1], K.shape[2] // 4, 4)
-    return wp.array(columns, dtype=wp.vec4d)
+    return wp.array(columns, dtype=wp.vec4d, device=device)
 
 
 def eval_stored_stiffness_force(model, block, state_in, f_int_out, f_damp_out) -> wp.Launch:
@@ -79,11 +79,11 @@ class StoredStiffnessElement(ElementFormulation):
         V = data.volume
         bulk = model.bulk_viscosity * block.material.rho * data.wave_speed * np.cbrt(V)  # b1 ρ c_d L_e [Pa·s]
         return StoredStiffnessArrays(
-            elem_nodes=wp.array(block.connectivity.astype(np.int32), dtype=wp.int32),
-            elem_shape=wp.array(block.elem_shape, dtype=wp.int32),
-            shape_K=stiffness_columns(data.stiffness),
-            shape_b=wp.array(data.mean_gradient.astype(f32), dtype=wp.vec3),
-            shape_bulk=wp.array((bulk * V).astype(f32), dtype=wp.float32),
+            elem_nodes=wp.array(block.connectivity.astype(np.int32), dtype=wp.int32, device=model.device),
+            elem_shape=wp.array(block.elem_shape, dtype=wp.int32, device=model.device),
+            shape_K=stiffness_columns(data.stiffness, model.device),
+            shape_b=wp.array(data.mean_gradient.astype(f32), dtype=wp.vec3, device=model.device),
+            shape_bulk=wp.array((bulk * V).astype(f32), dtype=wp.float32, device=model.device),
         )
 
     def eval_internal_force(self, model, block, state_in, f_int_out, f_damp_out, energy_out=None):
