@@ -26,11 +26,32 @@ def contact_increment(system, state, energy: bool, captured: bool, record: bool 
 
 
 class OneLaunchIncrement:
-    """The kinematic increment as one launch (the CPU form), recorded once for each (energy, captured)."""
+    """The kinematic increment as one launch (the CPU form), recorded once for each (energy, captured).
+
+    On the CPU an increment launched on its own replays a captured graph of its one launch, not the recorded
+    command: replaying a recorded CPU launch, Warp copies each kernel argument into a ctypes block in Python
+    (~0.2 µs an argument), and the kernel's 49 flat arguments made that ~10 µs an increment, as much as the kernel
+    itself on the 640-element sandwich (the structs of the old kernel were 8 arguments, ~2 µs); the graph replays
+    it from C++ (~1 µs). Inside a captured run of steps (``captured``) the command is launched, for the outer
+    capture to record (a CPU graph cannot be launched while one is captured).
+    """
 
     def __init__(self, system, state):
         self._cmds = {(energy, captured): contact_increment(system, state, energy, captured, record=True)
                       for energy in (False, True) for captured in (False, True)}
+        self._graphs = {}
+        device = system.model.device
+        if device.is_cpu:
+            for energy in (False, True):  # CPU capture only records: nothing runs here
+                wp.capture_begin(device=device, force_module_load=False)
+                try:
+                    self._cmds[energy, False].launch()
+                finally:
+                    self._graphs[energy] = wp.capture_end(device=device)
 
     def launch(self, energy: bool, captured: bool = False) -> None:
-        self._cmds[bool(energy), bool(captured)].launch()
+        graph = None if captured else self._graphs.get(bool(energy))
+        if graph is not None:
+            wp.capture_launch(graph)
+        else:
+            self._cmds[bool(energy), bool(captured)].launch()
