@@ -2,8 +2,8 @@
 and the device clock.
 
 One family: ``step_sizes`` gives the step sizes of an increment from the clock (with the first-step rule), the
-predictors (``integrate_central_difference``, the split update of ARCHITECTURE §2.4 ``integrate_listed_nodes`` +
-``integrate_free_nodes``) share ``half_step_velocity`` (E3) and ``work_increments``, and the
+predictors (``integrate_central_difference``, the split update of ARCHITECTURE §2.4: the same kernel over the listed
+nodes + ``integrate_free_nodes``) share ``half_step_velocity`` (E3) and ``work_increments``, and the
 corrector ``correct_node`` brings a predicted node up to date with its contact force.
 
 The clock is a float64 array of ``CLOCK_SLOTS`` slots ``[t_n, Δt_n, Δt_{n+1}, n]``: Δt_n = t_n − t_{n−1} (0 before
@@ -141,7 +141,7 @@ def work_increments(dt_prev: wp.float32, dt_next: wp.float32, v_old: wp.vec3, v_
 
 @functools.cache
 def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravity: bool, contact: int = 0,
-                                        damping: bool = True):
+                                        damping: bool = True, listed: bool = False):
     """The nodal update that does everything per node (loads, prescribed motion, gravity, energy terms), specialised
     at build time (ARCHITECTURE §2.4).
 
@@ -153,11 +153,14 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
             damping work are neither read nor written.
         contact: ``CONTACT_NONE``, ``CONTACT_KINEMATIC`` (this update is the predictor, PHYSICS §1.8 step 1) or
             ``CONTACT_PENALTY``.
+        listed: One thread per node of ``nodes`` (the loaded or prescribed nodes of the split update, below)
+            instead of one per node of the model.
     """
 
     @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
     def integrate_central_difference(
         # Model:
+        nodes: wp.array(dtype=wp.int32),
         mass: wp.array(dtype=wp.float32),
         bc_mask: wp.array(dtype=wp.int32),
         bc_velocity: wp.array(dtype=wp.vec3),
@@ -182,7 +185,10 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
         f_damp_n_out: wp.array(dtype=wp.vec3),
         energy_out: wp.array(dtype=wp.float64),
     ):
-        i = wp.tid()
+        if wp.static(listed):
+            i = nodes[wp.tid()]
+        else:
+            i = wp.tid()
         t = clock_in[CLOCK_TIME]
         dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
         m = mass[i]
@@ -247,79 +253,10 @@ def integrate_central_difference_kernel(energy: bool, alpha_damping: bool, gravi
 # --- the split update of a plain step (ARCHITECTURE §2.4) ---------------------------------------------------------------
 # A step without energy bookkeeping and without gravity runs the branch-free ``integrate_free_nodes`` over all nodes
 # but the few loaded or prescribed ("listed") ones, which it skips by a one-byte flag per node; those are updated by
-# ``integrate_listed_nodes``, one thread each, with the general update's functions. The two launches touch disjoint
+# ``integrate_central_difference`` itself (``listed=True``: one thread per listed node, no energy, no gravity). The two launches touch disjoint
 # nodes, so every array holds what its name says at every point, the free update reads and writes per free node
 # exactly what it would without the listed nodes (and one flag), and the listed nodes come out bit-identical to
 # ``integrate_central_difference``.
-
-
-@functools.cache
-def integrate_listed_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: bool = True):
-    """``integrate_central_difference`` (without energy and gravity) on the listed nodes — those with a load or a
-    prescribed dof — one thread each, written into the state like the free update writes every other node (which
-    skips these). Arguments as in ``integrate_central_difference_kernel``."""
-
-    @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
-    def integrate_listed_nodes(
-        # Model:
-        nodes: wp.array(dtype=wp.int32),
-        mass: wp.array(dtype=wp.float32),
-        bc_mask: wp.array(dtype=wp.int32),
-        bc_velocity: wp.array(dtype=wp.vec3),
-        bc_amplitude: wp.array(dtype=wp.int32),
-        alpha: wp.float32,
-        # Control:
-        control: ControlArrays,
-        # In:
-        clock_in: wp.array(dtype=wp.float64),
-        # Out:
-        f_int_out: wp.array(dtype=wp.vec3),
-        f_damp_out: wp.array(dtype=wp.vec3),
-        f_contact_out: wp.array(dtype=wp.vec3),
-        u_out: wp.array(dtype=wp.vec3),
-        v_half_out: wp.array(dtype=wp.vec3),
-        a_out: wp.array(dtype=wp.vec3),
-        w_ext_out: wp.array(dtype=wp.float64),
-        w_damp_out: wp.array(dtype=wp.float64),
-        w_contact_out: wp.array(dtype=wp.float64),
-        f_ext_n_out: wp.array(dtype=wp.vec3),
-        f_damp_n_out: wp.array(dtype=wp.vec3),
-    ):
-        i = nodes[wp.tid()]
-        t = clock_in[CLOCK_TIME]
-        dt_prev, dt_next, h, tau, lag = step_sizes(clock_in)
-        m = mass[i]
-        f_e = nodal_external_force(i, t, control)
-        v_state = v_half_out[i]
-        f_d = wp.vec3(0.0)
-        if wp.static(damping):
-            f_d = f_damp_out[i]
-        if wp.static(alpha_damping):
-            f_d += alpha * m * v_state
-        f_c = wp.vec3(0.0)
-        if wp.static(contact == CONTACT_PENALTY):
-            f_c = f_contact_out[i]
-            f_contact_out[i] = wp.vec3(0.0)
-        acc, v_old, v_new, f_e = velocity_update(i, t, dt_next, h, lag, bc_mask, bc_velocity, bc_amplitude, control,
-                                                 m, v_state, f_e, f_int_out[i], f_d, f_c)
-        du_before, du = work_increments(dt_prev, dt_next, v_old, v_new)
-        u_out[i] = u_out[i] + dt_next * v_new  # E4
-        w_ext_out[i] = w_ext_out[i] + wp.float64(wp.dot(f_e, du))
-        if wp.static(damping):
-            w_damp_out[i] = w_damp_out[i] + wp.float64(wp.dot(f_d, du))
-        if wp.static(contact == CONTACT_PENALTY):
-            w_contact_out[i] = w_contact_out[i] + wp.float64(wp.dot(f_c, du))
-        if wp.static(contact == CONTACT_KINEMATIC):
-            f_ext_n_out[i] = f_e
-            if wp.static(damping):
-                f_damp_n_out[i] = f_d
-        v_half_out[i] = v_new
-        a_out[i] = acc
-        f_int_out[i] = wp.vec3(0.0)
-        if wp.static(damping):
-            f_damp_out[i] = wp.vec3(0.0)
-
-    return integrate_listed_nodes
 
 
 @functools.cache
@@ -327,7 +264,7 @@ def integrate_free_nodes_kernel(alpha_damping: bool, contact: int = 0, damping: 
                                 skip_listed: bool = False):
     """The update of a node with no load, no prescribed dof and no gravity, without energy bookkeeping: the hot
     loop over all nodes, without the branches of the general kernel. With ``skip_listed`` the nodes flagged in
-    ``listed`` (loaded or prescribed: ``integrate_listed_nodes`` updates them) are left alone — one byte read per
+    ``listed`` (loaded or prescribed: ``integrate_central_difference`` with ``listed`` updates them) are left alone — one byte read per
     node. Arguments as in ``integrate_central_difference_kernel``."""
 
     @wp.kernel(module="unique", module_options=MODULE_OPTIONS)

@@ -15,7 +15,7 @@ import warp as wp
 from .kernels import integrate as ki
 
 __all__ = ["write_clock", "advance_clock", "integrate_central_difference", "ListedNodes", "listed_nodes",
-           "integrate_listed_nodes", "integrate_free_nodes", "correct_central_difference"]
+           "integrate_free_nodes", "correct_central_difference"]
 
 
 def write_clock(clock: wp.array, host: np.ndarray, *, time: float, dt_prev: float, dt_next: float,
@@ -50,16 +50,22 @@ def advance_clock(model, state):
     return _launch(model, ki.advance_clock, 1, [state.clock])
 
 
-def integrate_central_difference(model, state, control, *, energy: bool, contact: int):
+def integrate_central_difference(model, state, control, *, energy: bool, contact: int,
+                                 listed: ListedNodes | None = None):
     """The update that does everything per node (PHYSICS §1.2 E2–E4): reads f_int, f_damp (and the penalty
     f_contact) and zeroes them; writes u, v_half, a, the work per node, f_ext_n / f_damp_n for the kinematic
-    corrector, and with ``energy`` the energies at t_n into ``state.energy``. ``contact`` is a ``CONTACT_*`` mode."""
+    corrector, and with ``energy`` the energies at t_n into ``state.energy``. ``contact`` is a ``CONTACT_*`` mode.
+    With ``listed`` only those nodes, without energy and gravity: the part of the split update that
+    ``integrate_free_nodes(..., listed)`` leaves out."""
+    if listed is not None and (energy or _gravity_on(model)):
+        raise ValueError("integrate_central_difference: the listed-node update is for plain steps without gravity.")
     kernel = ki.integrate_central_difference_kernel(energy=energy, alpha_damping=model.alpha > 0.0,
                                                     gravity=_gravity_on(model), contact=contact,
-                                                    damping=model.has_damping)
+                                                    damping=model.has_damping, listed=listed is not None)
     m, s = model, state
-    return _launch(model, kernel, m.node_count, [
-        m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, wp.vec3(*m.gravity.tolist()), float(m.alpha),
+    nodes = listed.nodes if listed is not None else wp.zeros(1, dtype=wp.int32, device=model.device)
+    return _launch(model, kernel, listed.count if listed is not None else m.node_count, [
+        nodes, m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, wp.vec3(*m.gravity.tolist()), float(m.alpha),
         control.arrays,
         s.clock,
         s.f_int, s.f_damp, s.f_contact, s.u, s.v_half, s.a, s.w_ext, s.w_damp, s.w_contact, s.f_ext_n, s.f_damp_n,
@@ -92,18 +98,6 @@ def listed_nodes(model, control) -> ListedNodes | None:
     d = model.device
     return ListedNodes(nodes=wp.array(ids.astype(np.int32), dtype=wp.int32, device=d),
                        flags=wp.array(listed.astype(np.uint8), dtype=wp.uint8, device=d))
-
-
-def integrate_listed_nodes(model, state, control, listed: ListedNodes, *, contact: int):
-    """The general update (loads, prescribed dofs) of the listed nodes from the state at t_n, into the state: the
-    part of the split update that ``integrate_free_nodes(..., listed)`` leaves out."""
-    kernel = ki.integrate_listed_nodes_kernel(model.alpha > 0.0, contact, model.has_damping)
-    m, s = model, state
-    return _launch(model, kernel, listed.count, [
-        listed.nodes, m.mass, m.bc_mask, m.bc_velocity, m.bc_amplitude, float(m.alpha),
-        control.arrays,
-        s.clock,
-        s.f_int, s.f_damp, s.f_contact, s.u, s.v_half, s.a, s.w_ext, s.w_damp, s.w_contact, s.f_ext_n, s.f_damp_n])
 
 
 def integrate_free_nodes(model, state, listed: ListedNodes | None = None, *, contact: int):

@@ -85,7 +85,8 @@ class ExplicitSolver:
         free = integrate.integrate_free_nodes(m, s, self._listed, contact=mode)
         if self._listed is None:
             return [free]
-        return [integrate.integrate_listed_nodes(m, s, c, self._listed, contact=mode), free]
+        return [integrate.integrate_central_difference(m, s, c, energy=False, contact=mode, listed=self._listed),
+                free]
 
     def _general_predictor(self, energy: bool) -> list:
         """The predictor that does everything per node (loads, prescribed motion, gravity, energy terms)."""
