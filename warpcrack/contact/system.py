@@ -23,6 +23,7 @@ Either way the increment's results are left in the statistics slots, read on dem
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 
 import numpy as np
@@ -159,6 +160,7 @@ class ContactSystem:
         self.tolerance = min(dr.settings.tolerance for dr in self.directions)
         self.max_iterations = max(dr.settings.max_iterations for dr in self.directions)
         self.skin = min(dr.skin for dr in self.directions)
+        self.rebuild_distance = 0.5 * self.skin  # candidates are rebuilt once a crack node has moved this far
         self.nonconverged = 0
         self.rebuilds = 0
         self.slid = 0
@@ -172,13 +174,40 @@ class ContactSystem:
         self._overrun_warned = False
         self._slid_warned = False
         self._stale = True
-        self.fused = model.device.is_cpu if fused is None else bool(fused)
         # CPU arrays are host memory: one numpy view each serves every readback
         self._views = (self.stats.numpy(), self.istats.numpy()) if model.device.is_cpu else None
-        self._phased = PhasedIncrement(self, state)
-        self._one_launch = OneLaunchIncrement(self, state)
-        self._penalty = [eval_penalty_contact_force(self, dr, state, record=True) for dr in self.directions]
         self._sums = sum_contact_forces(self, self.sum_stats, record=True)
+        if self.method == "penalty":
+            self._phased, self._penalty  # recorded here: the projection of the penalty pairs, the penalty force
+        self.fused = model.device.is_cpu if fused is None else bool(fused)
+
+    @property
+    def fused(self) -> bool:
+        """The kinematic increment runs as one launch (``increment``), not phase by phase."""
+        return self._fused
+
+    @fused.setter
+    def fused(self, value: bool) -> None:
+        # only the form of the increment this system runs is recorded (and so its kernels compiled), here, when it is
+        # chosen — outside any graph capture; choosing the other form later (tests compare the two) records that one
+        self._fused = bool(value)
+        if self.method == "kinematic":
+            if self._fused:
+                self._one_launch
+            else:
+                self._phased
+
+    @functools.cached_property
+    def _phased(self) -> PhasedIncrement:
+        return PhasedIncrement(self, self.state)
+
+    @functools.cached_property
+    def _one_launch(self) -> OneLaunchIncrement:
+        return OneLaunchIncrement(self, self.state)
+
+    @functools.cached_property
+    def _penalty(self) -> list:
+        return [eval_penalty_contact_force(self, dr, self.state, record=True) for dr in self.directions]
 
     def _allocate(self, model) -> None:
         """The system's device arrays: fixed model-side data, search buffers, constraints, forces, statistics."""
@@ -408,7 +437,7 @@ class ContactSystem:
             self.rebuild()
         self._phased.predict()
         stats, istats = self._read_stats()
-        if stats[kk.STAT_STALE] > 0.5 * self.skin:
+        if stats[kk.STAT_STALE] > self.rebuild_distance:
             self.rebuild()
             self._phased.predict()
             stats, istats = self._read_stats()
@@ -443,7 +472,7 @@ class ContactSystem:
                         "larger ContactSettings.skin for motions this fast.", stale, self.skin)
         if istats[kk.ISTAT_SLID]:  # before a rebuild, which zeroes the statistics
             self._report_sliding()
-        if stale > 0.5 * self.skin:
+        if stale > self.rebuild_distance:
             self.rebuild()
         return float(stats[kk.STAT_RESIDUAL_RUN])
 
