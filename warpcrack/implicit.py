@@ -166,8 +166,7 @@ class ImplicitSimulation:
         self.G_f = self.G[:, self.free].tocsr()
         self.G_p = self.G[:, self.fixed].tocsr()
         self._W = {}
-        h = np.cbrt(model.total_mass() / max(model.element_count, 1) / np.mean([b.material.rho for b in model.blocks]))
-        self.tol = tolerance * h
+        self.tol = tolerance * model.mean_element_size()
         self.u = np.zeros(n3)
         self.v = model.initial_velocity.ravel().copy()
         self.time = 0.0

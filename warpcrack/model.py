@@ -205,6 +205,11 @@ class Model:
         """Sum of the lumped nodal masses [kg]."""
         return float(self.mass_host.sum())
 
+    def mean_element_size(self) -> float:
+        """A characteristic element size [m]: the cube root of the mean element volume (mass over mean density)."""
+        return float(np.cbrt(self.mass_host.sum() / max(self.element_count, 1) /
+                             np.mean([b.material.rho for b in self.blocks])))
+
     @property
     def has_damping(self) -> bool:
         """Whether any damping force exists: Rayleigh α or β, bulk viscosity, or an element's own (viscous

@@ -559,12 +559,6 @@ def _directions(model) -> list[_Direction]:
                                              slave_size=size_minus))
         else:
             nodes = model.node_set(c.nodes, where=f"rigid plane '{c.name}'")
-            size = np.full(nodes.size, _mesh_size(model))
+            size = np.full(nodes.size, model.mean_element_size())
             directions.append(_Direction(c.name, model, nodes, s, 1.0, plane=(c.point, c.normal), slave_size=size))
     return directions
-
-
-def _mesh_size(model) -> float:
-    """A characteristic element size of the model [m] (cube root of the mean element volume)."""
-    return float(np.cbrt(model.mass_host.sum() / max(model.element_count, 1) /
-                         np.mean([b.material.rho for b in model.blocks])))
