@@ -8,7 +8,8 @@ force and linear bulk viscosity adds c_b ε̇_vol b_I with the element's mean gr
 K_e is stored by columns in blocks of four rows (``warpcrack.elements.stored_stiffness.stiffness_columns``) and the
 product is accumulated column by column, f += K_:c u_c, in float64: twelve independent 4-row accumulators (six row
 blocks × even/odd columns) instead of one dependency chain per row, so the loop runs at the FMA throughput rather
-than its latency (hex8i, 10k elements: 156 → 90 ns per element on this CPU; tet4 37 → 28).
+than its latency (hex8i, 10k elements: 156 → 90 ns per element on this CPU; tet4 37 → 28), and as packed 4-wide
+FMAs on the CPU (``stiffness_product``: hex8i 90 → 41 ns).
 """
 
 import functools
@@ -20,56 +21,90 @@ from . import MODULE_OPTIONS
 wp.set_module_options(MODULE_OPTIONS)
 
 
+PRODUCT_SNIPPET = """
+#if defined(__clang__) && !defined(__CUDA_ARCH__) && SIMD
+    // CPU (Warp's clang): the same sums with clang's 4-wide vector type, so every column step is NB packed FMAs.
+    typedef double v4 __attribute__((ext_vector_type(4)));
+    v4 even[NB];
+    v4 odd[NB];
+    for (int j = 0; j < NB; ++j) {
+        even[j] = (v4){0.0, 0.0, 0.0, 0.0};
+        odd[j] = (v4){0.0, 0.0, 0.0, 0.0};
+    }
+    #pragma unroll
+    for (int c = 0; c < ND; c += 2) {
+        const double xe = x.c[c];
+        const double xo = x.c[c + 1];
+        #pragma unroll
+        for (int j = 0; j < NB; ++j) {
+            v4 ke;
+            v4 ko;
+            __builtin_memcpy(&ke, &wp::index(shape_K, s, c, j), sizeof(v4));
+            __builtin_memcpy(&ko, &wp::index(shape_K, s, c + 1, j), sizeof(v4));
+            even[j] += ke * xe;
+            odd[j] += ko * xo;
+        }
+    }
+    wp::vec_t<ND, wp::float64> out;
+    for (int j = 0; j < NB; ++j) {
+        const v4 sum = even[j] + odd[j];
+        __builtin_memcpy(&out.c[4 * j], &sum, sizeof(v4));
+    }
+    return out;
+#else
+    // CUDA (one thread per element) and any other compiler: the same sums, component by component.
+    wp::vec_t<ND, wp::float64> even;
+    wp::vec_t<ND, wp::float64> odd;
+    for (int c = 0; c < ND; c += 2) {
+        const wp::float64 xe = x.c[c];
+        const wp::float64 xo = x.c[c + 1];
+        for (int j = 0; j < NB; ++j) {
+            const wp::vec4d ke = wp::index(shape_K, s, c, j);
+            const wp::vec4d ko = wp::index(shape_K, s, c + 1, j);
+            for (int r = 0; r < 4; ++r) {
+                even.c[4 * j + r] += ke.c[r] * xe;
+                odd.c[4 * j + r] += ko.c[r] * xo;
+            }
+        }
+    }
+    return wp::add(even, odd);
+#endif
+"""
+
+
+@functools.cache
+def stiffness_product(dof_count: int, simd: bool = True):
+    """The Warp function K_e x for shape s of a stored K_e with ``dof_count`` rows (``stiffness_columns`` layout):
+    ``product(shape_K, s, x) -> vec(dof_count, float64)``, shared by the small and corotational kernels.
+
+    f = Σ_c K_:c x_c column by column in 4-row blocks, even and odd columns in separate partial sums added at the
+    end (2 × dof_count/4 independent accumulator chains, so the loop runs at the FMA throughput, not its latency).
+    Written as a native function: in Warp's own language the 4-row blocks are ``vec4d`` operations, which the C++
+    backend expands into scalar statements that LLVM's SLP vectorizer repacks only in part and differently from
+    kernel to kernel (the small hex8I kernel issued 184 of its 576 FMAs packed, the corotational one none). Here
+    Warp's CPU compiler (clang) gets the blocks as its 4-wide vector type, so every column step is dof_count/4
+    packed FMAs whatever surrounds the call; CUDA (one element per thread, nothing to pack) and other compilers
+    get the same sums component by component, in the same order. ``simd=False`` builds that portable branch on
+    the CPU too (the tests compare the two)."""
+    if dof_count % 4:
+        raise ValueError(f"stiffness_product: {dof_count} rows are not a whole number of 4-row blocks")
+    vec_e = wp.types.vector(length=dof_count, dtype=wp.float64)
+    snippet = (PRODUCT_SNIPPET.replace("ND", str(dof_count)).replace("NB", str(dof_count // 4))
+               .replace("SIMD", "1" if simd else "0"))
+
+    @wp.func_native(snippet)
+    def product(shape_K: wp.array3d(dtype=wp.vec4d), s: int, x: vec_e) -> vec_e:
+        ...
+
+    return product
+
+
 @functools.cache
 def eval_stored_stiffness_force_kernel(node_count: int, beta_damping: bool, bulk_viscosity: bool):
     """Force kernel for elements with ``node_count`` nodes and a stored K_e, specialised at build time."""
     dof_count = 3 * node_count
     vec_e = wp.types.vector(length=dof_count, dtype=wp.float64)
-    blocks = dof_count // 4
-
-    @wp.func
-    def column_product(shape_K: wp.array3d(dtype=wp.vec4d), s: int, x: vec_e) -> vec_e:
-        """K_e x for shape s, column by column (f += K_:c x_c) in six (tet4: three) 4-row blocks, each with two
-        partial sums (even and odd columns) added at the end: twelve independent accumulator chains."""
-        e0 = wp.vec4d()
-        e1 = wp.vec4d()
-        e2 = wp.vec4d()
-        e3 = wp.vec4d()
-        e4 = wp.vec4d()
-        e5 = wp.vec4d()
-        o0 = wp.vec4d()
-        o1 = wp.vec4d()
-        o2 = wp.vec4d()
-        o3 = wp.vec4d()
-        o4 = wp.vec4d()
-        o5 = wp.vec4d()
-        for h in range(wp.static(dof_count // 2)):
-            c = 2 * h
-            xe = x[c]
-            xo = x[c + 1]
-            e0 += shape_K[s, c, 0] * xe
-            o0 += shape_K[s, c + 1, 0] * xo
-            e1 += shape_K[s, c, 1] * xe
-            o1 += shape_K[s, c + 1, 1] * xo
-            e2 += shape_K[s, c, 2] * xe
-            o2 += shape_K[s, c + 1, 2] * xo
-            if wp.static(blocks > 3):
-                e3 += shape_K[s, c, 3] * xe
-                o3 += shape_K[s, c + 1, 3] * xo
-                e4 += shape_K[s, c, 4] * xe
-                o4 += shape_K[s, c + 1, 4] * xo
-                e5 += shape_K[s, c, 5] * xe
-                o5 += shape_K[s, c + 1, 5] * xo
-        out = vec_e()
-        for j in range(4):
-            out[j] = e0[j] + o0[j]
-            out[4 + j] = e1[j] + o1[j]
-            out[8 + j] = e2[j] + o2[j]
-            if wp.static(blocks > 3):
-                out[12 + j] = e3[j] + o3[j]
-                out[16 + j] = e4[j] + o4[j]
-                out[20 + j] = e5[j] + o5[j]
-        return out
+    column_product = stiffness_product(dof_count)
 
     @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
     def eval_stored_stiffness_force(

@@ -1,5 +1,8 @@
 """The hex8r kernel's element functions on their own (``warpcrack.kernels.hex8r``): stress, the butterfly moments
-and their inverse, and the general path's gradient and hourglass moments, against numpy."""
+and their inverse, and the general path's gradient and hourglass moments, against numpy; and the stored-stiffness
+product K_e x (``warpcrack.kernels.stored_stiffness.stiffness_product``), both of its branches."""
+
+import functools
 
 import numpy as np
 import pytest
@@ -7,8 +10,10 @@ import warp as wp
 
 import warpcrack as wc
 from warpcrack.elements import hex8r, hexahedron
+from warpcrack.elements.stored_stiffness import stiffness_columns
 from warpcrack.kernels.hex8r import (anisotropic_stress, isotropic_stress, mat66, mean_gradient_moments, node_moments,
                                      node_values)
+from warpcrack.kernels.stored_stiffness import stiffness_product
 
 wp.set_module_options({"enable_backward": False})
 
@@ -116,3 +121,44 @@ def test_mean_gradient_moments_match_numpy(device, seed):
     ue = u[conn].astype(np.float64)
     np.testing.assert_allclose(H.numpy(), np.einsum("nIi,nIj->nij", ue, b), atol=1e-5)
     np.testing.assert_allclose(q.numpy(), np.einsum("nIa,nIj->naj", gamma, ue), atol=1e-5)
+
+
+PRODUCT_RTOL = 1e-14  # float64 sums of 24 products against the largest |K_ij x_j| (round-off ~ 24 ulp)
+
+
+@functools.cache
+def product_kernel(dof_count: int, simd: bool):
+    vec_e = wp.types.vector(length=dof_count, dtype=wp.float64)
+    product = stiffness_product(dof_count, simd)
+
+    @wp.kernel(module="unique")
+    def apply(shape_K: wp.array3d(dtype=wp.vec4d), shape: wp.array(dtype=wp.int32), x: wp.array(dtype=vec_e),
+              out: wp.array(dtype=vec_e)):
+        i = wp.tid()
+        out[i] = product(shape_K, shape[i], x[i])
+
+    return apply
+
+
+@pytest.mark.parametrize("dof_count", [12, 24])
+def test_stiffness_product_branches_match_numpy(device, dof_count):
+    """K_e x of the packed (CPU) and the portable (CUDA) branch against numpy in float64, for tet4's 12 and the
+    hexahedra's 24 rows, three shapes indexed per item; on the CPU the two branches give the same bits (the same
+    sums in the same order), which is what lets the CUDA branch be checked here."""
+    rng = np.random.default_rng(dof_count)
+    K = rng.standard_normal((3, dof_count, dof_count)) * 1e9
+    shapes = rng.integers(0, 3, size=64).astype(np.int32)
+    x = rng.standard_normal((64, dof_count)) * 1e-6
+    vec_e = wp.types.vector(length=dof_count, dtype=wp.float64)
+    expected = np.einsum("nij,nj->ni", K[shapes], x)
+    scale = np.einsum("nij,nj->ni", np.abs(K[shapes]), np.abs(x)).max(axis=1, keepdims=True)
+    results = {}
+    for simd in (True, False):
+        out = wp.zeros(64, dtype=vec_e, device=device)
+        wp.launch(product_kernel(dof_count, simd), dim=64,
+                  inputs=[stiffness_columns(K, device), wp.array(shapes, dtype=wp.int32, device=device),
+                          wp.array(x, dtype=vec_e, device=device)], outputs=[out], device=device)
+        results[simd] = out.numpy()
+        assert np.abs(results[simd] - expected).max(axis=1, keepdims=True).max() < PRODUCT_RTOL * scale.min(), simd
+    if wp.get_device(device).is_cpu:
+        np.testing.assert_array_equal(results[True], results[False])
