@@ -1,17 +1,20 @@
 """A free steel cube spun about its axis through many revolutions: rigid motion under each kinematics (VERIFICATION
 rung 24, PHYSICS §1.15).
 
-The cube (side 20 mm, 2×2×2 hex8i) starts with the rigid velocity field v = ω × (X − X_c), its edge speed a small
-fraction of the wave speed, so the centrifugal strain energy it should store is ~1e-8 of its kinetic energy. A
+The cube (side 20 mm, 2×2×2 hex8i) starts with the rigid velocity field v = ω × (X − X_c), its edge speed 5e-4 of
+the wave speed. Started unstressed, it breathes about the centrifugal stretch of its spin, whose strain energy is of
+order (v/c_d)² of its kinetic energy: at most 2.6e-7 here (9.2e-7 at twice the speed, four times as much). A
 corotational element strains only by what it deforms: the strain energy stays at that level and the angular momentum
 Σ m x × v (conserved exactly by central differences when every element force has zero moment) stays put. A small
 (geometrically linear) element sees the rotation as the infinitesimal mode u = t ω × X: the nodes fly off on their
 tangents, the cube swells and stops turning, and its strain, measured in its own deformed frame, grows as (ωt)²/2.
 
-Float32 round-off of u (|u| grows to the cube's size) feeds the cube a little vibration every step: undamped, it
-accumulates to ~3e-4 of the kinetic energy over ten revolutions (PHYSICS §1.9). A light stiffness-proportional
-damping (``--damping-ratio``, ξ = 0.02 at the highest element frequency, the default) removes it; applied in the
-corotated frame it cannot touch the rigid rotation itself, which keeps its angular momentum.
+u grows to the cube's size, and float32 rounds it at ~6e-8 of that every step; the corotational force reads u with
+its compensation (u + u_comp in float64, PHYSICS §1.9, §1.15), so the element sees its positions without that
+round-off and the run needs no damping (evaluated from the rounded u, the vibration it fed the cube grew to 3.4e-4 of
+the kinetic energy over ten revolutions). ``--damping-ratio`` adds stiffness-proportional damping (ξ at the highest
+element frequency; in the corotated frame it cannot touch the rigid rotation): it lets the breathing decay to the
+static stretch.
 
 The strain energy is measured two ways: ``solver`` is the run's own energy record (½ u·f_int for small, ½ d̄ᵀ K d̄
 for corotational); ``objective`` is ½ d̄ᵀ K d̄ of the nodal positions, with the best-fit rotation of each element
@@ -32,9 +35,9 @@ from warpcrack.mesh import Layer, box_mesh
 
 SIDE = 0.02  # [m]
 STEEL = wc.Isotropic(E=210e9, nu=0.3, rho=7850.0, name="steel")
-EDGE_SPEED_OVER_WAVE_SPEED = 1.0e-3  # ω (SIDE/√2) / c_d: centrifugal strain energy ≈ 1e-8 of the kinetic energy
+EDGE_SPEED_OVER_WAVE_SPEED = 5.0e-4  # ω (SIDE/√2) / c_d: centrifugal strain energy ≲ 3e-7 of the kinetic energy
 SAMPLES_PER_REVOLUTION = 8
-DAMPING_RATIO = 0.02  # ξ of Rayleigh β at the highest element frequency
+DAMPING_RATIO = 0.0  # ξ of Rayleigh β at the highest element frequency (none: the test is of the undamped motion)
 
 
 def build_model(kinematics="corotational", element="hex8i", n=2, damping_ratio=DAMPING_RATIO, device="cpu"):
@@ -68,9 +71,15 @@ def objective_strain_energy(model, u) -> float:
     return total
 
 
+def displacement(state) -> np.ndarray:
+    """u [m], (node_count, 3) float64: the float32 u with its compensation (the part of the increments u has not
+    taken up, PHYSICS §1.9), the displacement the corotational force is evaluated from."""
+    return state.u.numpy().astype(np.float64) + state.u_comp.numpy().astype(np.float64)
+
+
 def angular_momentum(model, state) -> np.ndarray:
     """Σ m x_{n+1} × v_{n+½} [kg m²/s], the form central differences conserve (PHYSICS §1.15), in float64."""
-    x = model.coords + state.u.numpy().astype(np.float64)
+    x = model.coords + displacement(state)
     v = state.v_half.numpy().astype(np.float64)
     return np.sum(model.mass_host[:, None] * np.cross(x, v), axis=0)
 
@@ -88,12 +97,12 @@ def run(kinematics="corotational", revolutions=10, element="hex8i", damping_rati
     for _ in range(revolutions * SAMPLES_PER_REVOLUTION):
         result = sim.run(steps=steps)
         wall += result.wall_s
-        u = sim.state.u.numpy().astype(np.float64)
+        u = displacement(sim.state)
         ratios.append(objective_strain_energy(model, u) / kinetic0)
         drifts.append(float(np.linalg.norm(angular_momentum(model, sim.state) - L0) / np.linalg.norm(L0)))
         e = result.energy
         solver_ratios.append(float(np.max(np.abs(e["internal_J"]) / np.abs(e["kinetic_J"]))))
-    x = model.coords + sim.state.u.numpy().astype(np.float64)
+    x = model.coords + displacement(sim.state)
     return {"kinematics": kinematics, "element": element, "damping_ratio": damping_ratio,
             "revolutions": sim.time / period, "steps": sim.step_count,
             "omega_rad_s": omega, "max_strain_over_kinetic": max(ratios),

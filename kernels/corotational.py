@@ -4,10 +4,13 @@ largest element rotation of a small-kinematics block (the warning that a run nee
 The launchers are in ``warpcrack.elements.corotational``. Per element, in float64 (the symbols of PHYSICS §1.15):
 
 * q_I = (X̃_I − X̃_0) + (u_I − u_0): deformed positions relative to the first node (the reference part per shape,
-  so no float32 cancellation of coordinates against the element size);
+  so no float32 cancellation of coordinates against the element size), u read with its compensation, u + u_comp
+  in float64 (PHYSICS §1.9): in a rotation u grows to the body's size, and the float32 u alone is rounded at
+  ~6e-8 of that every step, a deformation the element would feed back as vibration;
 * F = Σ_I q_I ⊗ Y_I with Y_I = Q⁻¹ X̃_I, Q = Σ_I X̃_I ⊗ X̃_I: the least-squares (centroid) deformation gradient;
 * R = polar(F) by Newton's iteration R ← ½(R + R⁻ᵀ) (quadratic: 3–4 iterations at small strain), U = Rᵀ F;
-* x̄_I = Rᵀ q_I, d̄_I = x̄_I − (X̃_I − X̃_0), f̄ = K_e d̄ (K_e stored once per shape, as for ``small``);
+* x̄_I = Rᵀ q_I, d̄_I = x̄_I − (X̃_I − X̃_0), f̄ = K_e d̄ (K_e stored once per shape, and the product, as for
+  ``small``: ``kernels.stored_stiffness.stiffness_product``);
 * the projection that makes f the exact gradient of W = ½ d̄ᵀ K_e d̄ with this R (E13):
   f_I = R (f̄_I − w × Y_I), w = A⁻¹ Σ_I x̄_I × f̄_I, A = tr(U) I − U.
 
@@ -22,6 +25,7 @@ import warp as wp
 
 from . import MODULE_OPTIONS
 from .energy import E_STRAIN
+from .stored_stiffness import stiffness_product
 
 wp.set_module_options(MODULE_OPTIONS)
 
@@ -75,52 +79,8 @@ def eval_corotational_force_kernel(node_count: int, beta_damping: bool, bulk_vis
     """Corotational force kernel for elements with ``node_count`` nodes and a stored K_e, specialised at build time."""
     dof_count = 3 * node_count
     vec_e = wp.types.vector(length=dof_count, dtype=wp.float64)
-    blocks = dof_count // 4
 
-    @wp.func
-    def column_product(shape_K: wp.array3d(dtype=wp.vec4d), s: int, x: vec_e) -> vec_e:
-        """K_e x for shape s, column by column in 4-row blocks with even/odd partial sums (the layout and the
-        accumulation of ``kernels.stored_stiffness``)."""
-        e0 = wp.vec4d()
-        e1 = wp.vec4d()
-        e2 = wp.vec4d()
-        e3 = wp.vec4d()
-        e4 = wp.vec4d()
-        e5 = wp.vec4d()
-        o0 = wp.vec4d()
-        o1 = wp.vec4d()
-        o2 = wp.vec4d()
-        o3 = wp.vec4d()
-        o4 = wp.vec4d()
-        o5 = wp.vec4d()
-        for h in range(wp.static(dof_count // 2)):
-            c = 2 * h
-            xe = x[c]
-            xo = x[c + 1]
-            e0 += shape_K[s, c, 0] * xe
-            o0 += shape_K[s, c + 1, 0] * xo
-            e1 += shape_K[s, c, 1] * xe
-            o1 += shape_K[s, c + 1, 1] * xo
-            e2 += shape_K[s, c, 2] * xe
-            o2 += shape_K[s, c + 1, 2] * xo
-            if wp.static(blocks > 3):
-                e3 += shape_K[s, c, 3] * xe
-                o3 += shape_K[s, c + 1, 3] * xo
-                e4 += shape_K[s, c, 4] * xe
-                o4 += shape_K[s, c + 1, 4] * xo
-                e5 += shape_K[s, c, 5] * xe
-                o5 += shape_K[s, c + 1, 5] * xo
-        out = vec_e()
-        for j in range(4):
-            out[j] = e0[j] + o0[j]
-            out[4 + j] = e1[j] + o1[j]
-            out[8 + j] = e2[j] + o2[j]
-            if wp.static(blocks > 3):
-                out[12 + j] = e3[j] + o3[j]
-                out[16 + j] = e4[j] + o4[j]
-                out[20 + j] = e5[j] + o5[j]
-        return out
-
+    column_product = stiffness_product(dof_count)
     mat_e = wp.types.matrix(shape=(node_count, 3), dtype=wp.float64)
 
     @wp.kernel(module="unique", module_options=MODULE_OPTIONS)
@@ -136,6 +96,7 @@ def eval_corotational_force_kernel(node_count: int, beta_damping: bool, bulk_vis
         beta: wp.float32,
         # In:
         u_in: wp.array(dtype=wp.vec3),
+        u_comp_in: wp.array(dtype=wp.vec3),
         v_half_in: wp.array(dtype=wp.vec3),
         # Out:
         f_int_out: wp.array(dtype=wp.vec3),
@@ -145,13 +106,14 @@ def eval_corotational_force_kernel(node_count: int, beta_damping: bool, bulk_vis
         e = wp.tid()
         s = elem_shape[e]
         n0 = elem_nodes[e, 0]
-        u_ref = wp.vec3d(u_in[n0])
+        u_ref = wp.vec3d(u_in[n0]) + wp.vec3d(u_comp_in[n0])
         X_ref = shape_X[s, 0]
         # deformed positions q_I relative to node 0 and the least-squares deformation gradient F = Σ q_I ⊗ Y_I
         q = mat_e()
         F = wp.mat33d()
         for I in range(wp.static(node_count)):
-            q_I = (shape_X[s, I] - X_ref) + (wp.vec3d(u_in[elem_nodes[e, I]]) - u_ref)
+            node = elem_nodes[e, I]
+            q_I = (shape_X[s, I] - X_ref) + ((wp.vec3d(u_in[node]) + wp.vec3d(u_comp_in[node])) - u_ref)
             q[I] = q_I
             F += wp.outer(q_I, shape_Y[s, I])
         R = polar_rotation(F)

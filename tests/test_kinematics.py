@@ -114,12 +114,13 @@ FORCE_BALANCE = 1e-6  # resultant and moment of an element force against its lar
 
 
 def test_spinning_block_keeps_no_strain_and_its_angular_momentum(device):
-    """VERIFICATION rung 24: a free cube spun through 10 revolutions stores below 1e-6 of its kinetic energy as
-    strain and keeps its angular momentum to 1e-5 with corotational elements; with small ones it swells and its
-    strain, measured in its own frame, exceeds its kinetic energy within two revolutions."""
+    """VERIFICATION rung 24: a free cube spun through 10 revolutions, undamped, stores below 1e-6 of its kinetic
+    energy as strain and keeps its angular momentum to 1e-5 with corotational elements (evaluated from the rounded
+    float32 u instead of u + u_comp, its strain energy reaches 3.4e-4); with small ones it swells and its strain,
+    measured in its own frame, exceeds its kinetic energy within two revolutions."""
     spin = _example("spinning_block")
     corot = spin.run("corotational", revolutions=10, device=device)
-    assert corot["revolutions"] >= 10.0
+    assert corot["revolutions"] >= 10.0 and corot["damping_ratio"] == 0.0
     assert corot["max_strain_over_kinetic"] < 1e-6
     assert corot["max_solver_strain_over_kinetic"] < 1e-6
     assert corot["angular_momentum_drift"] < 1e-5

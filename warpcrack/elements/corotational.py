@@ -72,7 +72,7 @@ def eval_corotational_force(model, block, state_in, f_int_out, f_damp_out, energ
                                             model.bulk_viscosity > 0.0, energy_out is not None)
     return wp.launch(kernel, dim=block.element_count,
                      inputs=[a.elem_nodes, a.elem_shape, a.shape_K, a.shape_X, a.shape_Y, a.shape_b, a.shape_bulk,
-                             float(model.beta), state_in.u, state_in.v_half],
+                             float(model.beta), state_in.u, state_in.u_comp, state_in.v_half],
                      outputs=[f_int_out, f_damp_out, energy_out if energy_out is not None else state_in.energy],
                      device=model.device, record_cmd=True)
 
