@@ -30,29 +30,103 @@ from . import MODULE_OPTIONS
 from .energy import E_HOURGLASS, E_STRAIN
 from .hex8r import (add_mean_gradient_forces, add_mean_gradient_forces_and_damping, add_to_nodes,
                     anisotropic_stress, axis_aligned_force_moments, axis_aligned_gradient, hourglass_energy,
-                    isotropic_stress, mat66, mean_gradient_moments, mean_gradient_moments_and_rates, node_moments,
-                    node_values, parallelepiped_gradient)
+                    isotropic_stress, mat66, node_moments, node_values, parallelepiped_gradient)
 
 wp.set_module_options(MODULE_OPTIONS)
 
 
 @wp.func
-def green_strain(H: wp.mat33) -> wp.mat33:
-    """Green–Lagrange strain E = ½ (H + Hᵀ + Hᵀ H) of the displacement gradient H = F − I [-].
+def relative_displacement(u: wp.array(dtype=wp.vec3), u_comp: wp.array(dtype=wp.vec3), node: int,
+                          u_ref: wp.vec3d, c_ref: wp.vec3d) -> wp.vec3d:
+    """p = (u_node − u_ref) + (c_node − c_ref) [m] in float64: the displacement relative to a reference node, each
+    read with its compensation (u + u_comp, PHYSICS §1.9, §1.16), so that neither the float32 rounding of a large u
+    nor the cancellation of two large u enters the deformation."""
+    return (wp.vec3d(u[node]) - u_ref) + (wp.vec3d(u_comp[node]) - c_ref)
 
-    Written from H rather than from Fᵀ F − I, so a small strain is not the difference of two numbers near 1.
-    """
-    return wp.float32(0.5) * (H + wp.transpose(H) + wp.transpose(H) * H)
+
+@wp.func(inline=True)
+def compensated_gradient_moments(elem_nodes: wp.array2d(dtype=wp.int32), shape_b: wp.array2d(dtype=wp.vec3),
+                                 shape_gamma: wp.array2d(dtype=wp.vec4), e: int, s: int,
+                                 u: wp.array(dtype=wp.vec3), u_comp: wp.array(dtype=wp.vec3)):
+    """General shape: H = Σ_I p_I ⊗ b_I in float64 and the hourglass moments q_α = Σ_I γ_Iα p_I (summed in float64,
+    returned in float32: they are as small as the deformation), p_I relative to node 0 (p_0 = 0)."""
+    n0 = elem_nodes[e, 0]
+    u_ref = wp.vec3d(u[n0])
+    c_ref = wp.vec3d(u_comp[n0])
+    H = wp.mat33d()
+    q0 = wp.vec3d()
+    q1 = wp.vec3d()
+    q2 = wp.vec3d()
+    q3 = wp.vec3d()
+    for I in range(1, 8):
+        g_I = shape_gamma[s, I]
+        p_I = relative_displacement(u, u_comp, elem_nodes[e, I], u_ref, c_ref)
+        H += wp.outer(p_I, wp.vec3d(shape_b[s, I]))
+        q0 += wp.float64(g_I[0]) * p_I
+        q1 += wp.float64(g_I[1]) * p_I
+        q2 += wp.float64(g_I[2]) * p_I
+        q3 += wp.float64(g_I[3]) * p_I
+    return H, wp.vec3(q0), wp.vec3(q1), wp.vec3(q2), wp.vec3(q3)
+
+
+@wp.func(inline=True)
+def compensated_gradient_moments_and_rates(elem_nodes: wp.array2d(dtype=wp.int32),
+                                           shape_b: wp.array2d(dtype=wp.vec3),
+                                           shape_gamma: wp.array2d(dtype=wp.vec4), e: int, s: int,
+                                           u: wp.array(dtype=wp.vec3), u_comp: wp.array(dtype=wp.vec3),
+                                           v: wp.array(dtype=wp.vec3)):
+    """``compensated_gradient_moments`` and, in float32 in the same pass over the nodes, the rates
+    Ḟ = Σ_I v_I ⊗ b_I and r_α = Σ_I γ_Iα v_I (v_{n−½} is not a large number, and the damping it drives is small)."""
+    n0 = elem_nodes[e, 0]
+    u_ref = wp.vec3d(u[n0])
+    c_ref = wp.vec3d(u_comp[n0])
+    H = wp.mat33d()
+    q0 = wp.vec3d()
+    q1 = wp.vec3d()
+    q2 = wp.vec3d()
+    q3 = wp.vec3d()
+    Hv = wp.mat33(0.0)
+    r0 = wp.vec3(0.0)
+    r1 = wp.vec3(0.0)
+    r2 = wp.vec3(0.0)
+    r3 = wp.vec3(0.0)
+    for I in range(8):
+        node = elem_nodes[e, I]
+        b_I = shape_b[s, I]
+        g_I = shape_gamma[s, I]
+        p_I = relative_displacement(u, u_comp, node, u_ref, c_ref)
+        H += wp.outer(p_I, wp.vec3d(b_I))
+        q0 += wp.float64(g_I[0]) * p_I
+        q1 += wp.float64(g_I[1]) * p_I
+        q2 += wp.float64(g_I[2]) * p_I
+        q3 += wp.float64(g_I[3]) * p_I
+        v_I = v[node]
+        Hv += wp.outer(v_I, b_I)
+        r0 += g_I[0] * v_I
+        r1 += g_I[1] * v_I
+        r2 += g_I[2] * v_I
+        r3 += g_I[3] * v_I
+    return H, wp.vec3(q0), wp.vec3(q1), wp.vec3(q2), wp.vec3(q3), Hv, r0, r1, r2, r3
 
 
 @wp.func
-def svk_energy_excess(H: wp.mat33, E: wp.mat33, S: wp.mat33) -> wp.float32:
-    """Ψ(E) − ½ P : H per unit reference volume [J/m³]: Ψ = ½ S : E (SVK), P = (I + H) S.
+def green_strain(H: wp.mat33d) -> wp.mat33d:
+    """Green–Lagrange strain E = ½ (H + Hᵀ + Hᵀ H) of the displacement gradient H = F − I [-], in float64.
+
+    Written from H rather than from Fᵀ F − I, so a small strain is not the difference of two numbers near 1; and in
+    float64, because in a large rotation H is O(1) and E is the small remainder of O(1) terms (PHYSICS §1.16).
+    """
+    return wp.float64(0.5) * (H + wp.transpose(H) + wp.transpose(H) * H)
+
+
+@wp.func
+def svk_energy_excess(H: wp.mat33d, S: wp.mat33) -> wp.float64:
+    """Ψ(E) − ½ P : H per unit reference volume [J/m³]: Ψ = ½ S : E (SVK), P = (I + H) S; for a symmetric S this is
+    −¼ S : (Hᵀ H), no difference of large terms.
 
     ½ P : H is the strain energy the integrator counts (½ u·f per node); this is the finite-strain remainder.
     """
-    P = S + H * S
-    return wp.float32(0.5) * (wp.ddot(S, E) - wp.ddot(P, H))
+    return wp.float64(-0.25) * wp.ddot(wp.mat33d(S), wp.transpose(H) * H)
 
 
 @wp.func
@@ -109,6 +183,7 @@ def eval_hex8r_finite_force_kernel(orthotropic: bool, viscous_hourglass: bool, b
         beta: wp.float32,
         # In:
         u_in: wp.array(dtype=wp.vec3),
+        u_comp_in: wp.array(dtype=wp.vec3),
         v_half_in: wp.array(dtype=wp.vec3),
         # Out:
         f_int_out: wp.array(dtype=wp.vec3),
@@ -117,7 +192,8 @@ def eval_hex8r_finite_force_kernel(orthotropic: bool, viscous_hourglass: bool, b
     ):
         e = wp.tid()
         s = elem_shape[e]
-        # displacement gradient H = F − I and hourglass moments q_α (rates Ḟ, r_α from v_{n−½})
+        # displacement gradient H = F − I (float64) and hourglass moments q_α from the relative displacements
+        # p_I = u_I − u_0 read with their compensation (rates Ḟ, r_α from v_{n−½}); PHYSICS §1.16
         if wp.static(parallelepiped):
             n0 = elem_nodes[e, 0]
             n1 = elem_nodes[e, 1]
@@ -128,13 +204,25 @@ def eval_hex8r_finite_force_kernel(orthotropic: bool, viscous_hourglass: bool, b
             n6 = elem_nodes[e, 6]
             n7 = elem_nodes[e, 7]
             B = wp.matrix_from_rows(shape_b[s, 0], shape_b[s, 1], shape_b[s, 2])
-            U, q0, q1, q2, q3 = node_moments(u_in[n0], u_in[n1], u_in[n2], u_in[n3], u_in[n4], u_in[n5], u_in[n6],
-                                             u_in[n7])
+            u_ref = wp.vec3d(u_in[n0])
+            c_ref = wp.vec3d(u_comp_in[n0])
+            U64, h0, h1, h2, h3 = node_moments(
+                wp.vec3d(), relative_displacement(u_in, u_comp_in, n1, u_ref, c_ref),
+                relative_displacement(u_in, u_comp_in, n2, u_ref, c_ref),
+                relative_displacement(u_in, u_comp_in, n3, u_ref, c_ref),
+                relative_displacement(u_in, u_comp_in, n4, u_ref, c_ref),
+                relative_displacement(u_in, u_comp_in, n5, u_ref, c_ref),
+                relative_displacement(u_in, u_comp_in, n6, u_ref, c_ref),
+                relative_displacement(u_in, u_comp_in, n7, u_ref, c_ref))
+            q0 = wp.vec3(h0)
+            q1 = wp.vec3(h1)
+            q2 = wp.vec3(h2)
+            q3 = wp.vec3(h3)
             Bd = wp.vec3(B[0, 0], B[1, 1], B[2, 2])
             if wp.static(axis_aligned):
-                H = axis_aligned_gradient(U, Bd)
+                H = U64 * wp.diag(wp.vec3d(Bd))
             else:
-                H = parallelepiped_gradient(U, B)
+                H = U64 * wp.mat33d(B)
             if wp.static(need_velocity):
                 V, r0, r1, r2, r3 = node_moments(v_half_in[n0], v_half_in[n1], v_half_in[n2], v_half_in[n3],
                                                  v_half_in[n4], v_half_in[n5], v_half_in[n6], v_half_in[n7])
@@ -143,15 +231,15 @@ def eval_hex8r_finite_force_kernel(orthotropic: bool, viscous_hourglass: bool, b
                 else:
                     Hv = parallelepiped_gradient(V, B)
         elif wp.static(need_velocity):
-            H, q0, q1, q2, q3, Hv, r0, r1, r2, r3 = mean_gradient_moments_and_rates(
-                elem_nodes, shape_b, shape_gamma, e, s, u_in, u_in[elem_nodes[e, 0]], v_half_in)
+            H, q0, q1, q2, q3, Hv, r0, r1, r2, r3 = compensated_gradient_moments_and_rates(
+                elem_nodes, shape_b, shape_gamma, e, s, u_in, u_comp_in, v_half_in)
         else:
-            H, q0, q1, q2, q3 = mean_gradient_moments(elem_nodes, shape_b, shape_gamma, e, s, u_in,
-                                                      u_in[elem_nodes[e, 0]])
+            H, q0, q1, q2, q3 = compensated_gradient_moments(elem_nodes, shape_b, shape_gamma, e, s, u_in, u_comp_in)
 
-        # PK1 P = F S(E) (times V₀) and the hourglass forces C q_α
-        F = wp.identity(n=3, dtype=wp.float32) + H
-        E = green_strain(H)
+        # PK1 P = F S(E) (times V₀) and the hourglass forces C q_α; E in float64, then S, F and P in float32 (S is
+        # proportional to E, so float32 rounds it relative to itself)
+        F = wp.mat33(wp.identity(n=3, dtype=wp.float64) + H)
+        E = wp.mat33(green_strain(H))
         lame = shape_lame[s]
         D = shape_D[s]
         if wp.static(orthotropic):  # St Venant–Kirchhoff PK2: S = 𝔻 E
@@ -161,7 +249,7 @@ def eval_hex8r_finite_force_kernel(orthotropic: bool, viscous_hourglass: bool, b
         vol = shape_volume[s]
         P = vol * (F * S)
         if wp.static(energy):
-            wp.atomic_add(energy_out, E_STRAIN, wp.float64(vol * svk_energy_excess(H, E, S)))
+            wp.atomic_add(energy_out, E_STRAIN, wp.float64(vol) * svk_energy_excess(H, S))
         C = shape_hourglass[s]
         if wp.static(viscous_hourglass):
             hq0 = wp.vec3(0.0)
@@ -250,6 +338,7 @@ def eval_tet4_finite_force_kernel(orthotropic: bool, beta_damping: bool, bulk_vi
         beta: wp.float32,
         # In:
         u_in: wp.array(dtype=wp.vec3),
+        u_comp_in: wp.array(dtype=wp.vec3),
         v_half_in: wp.array(dtype=wp.vec3),
         # Out:
         f_int_out: wp.array(dtype=wp.vec3),
@@ -258,17 +347,20 @@ def eval_tet4_finite_force_kernel(orthotropic: bool, beta_damping: bool, bulk_vi
     ):
         e = wp.tid()
         s = elem_shape[e]
-        u_ref = u_in[elem_nodes[e, 0]]  # Σ_I b_I = 0: relative displacements, no float32 cancellation
-        H = wp.mat33(0.0)
+        # H = Σ_I p_I ⊗ b_I in float64 from the compensated relative displacements (Σ_I b_I = 0; PHYSICS §1.16)
+        n0 = elem_nodes[e, 0]
+        u_ref = wp.vec3d(u_in[n0])
+        c_ref = wp.vec3d(u_comp_in[n0])
+        H = wp.mat33d()
         Hv = wp.mat33(0.0)
         for I in range(4):
             node = elem_nodes[e, I]
             b_I = shape_b[s, I]
-            H += wp.outer(u_in[node] - u_ref, b_I)
+            H += wp.outer(relative_displacement(u_in, u_comp_in, node, u_ref, c_ref), wp.vec3d(b_I))
             if wp.static(need_velocity):
                 Hv += wp.outer(v_half_in[node], b_I)
-        F = wp.identity(n=3, dtype=wp.float32) + H
-        E = green_strain(H)
+        F = wp.mat33(wp.identity(n=3, dtype=wp.float64) + H)
+        E = wp.mat33(green_strain(H))
         lame = shape_lame[s]
         D = shape_D[s]
         if wp.static(orthotropic):  # St Venant–Kirchhoff PK2: S = 𝔻 E
@@ -278,7 +370,7 @@ def eval_tet4_finite_force_kernel(orthotropic: bool, beta_damping: bool, bulk_vi
         vol = shape_volume[s]
         P = vol * (F * S)
         if wp.static(energy):
-            wp.atomic_add(energy_out, E_STRAIN, wp.float64(vol * svk_energy_excess(H, E, S)))
+            wp.atomic_add(energy_out, E_STRAIN, wp.float64(vol) * svk_energy_excess(H, S))
         if wp.static(need_velocity):
             P_d = wp.mat33(0.0)
             if wp.static(beta_damping):

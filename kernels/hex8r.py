@@ -21,6 +21,7 @@ operations, in the order, of a kernel written out in one body.
 """
 
 import functools
+from typing import Any
 
 import warp as wp
 
@@ -196,14 +197,15 @@ def axis_aligned_force_moments(sigma: wp.mat33, Bd: wp.vec3) -> wp.mat33:
 
 
 @wp.func
-def node_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, p3: wp.vec3, p4: wp.vec3, p5: wp.vec3, p6: wp.vec3,
-                 p7: wp.vec3):
+def node_moments(p0: Any, p1: Any, p2: Any, p3: Any, p4: Any, p5: Any, p6: Any, p7: Any):
     """Moments Σ_I s_I p_I of eight node values (VTK order) over the sign patterns of the reference nodes.
 
     Returns the linear moments as the columns of a matrix [U_ξ U_η U_ζ] and the hourglass moments
     (U_ηζ, U_ζξ, U_ξη, U_ξηζ) in the order of the F&B base vectors Γ_α
     (``warpcrack.elements.hex8r.HOURGLASS_BASE``).
-    The node values enter first as differences (p_1 − p_0, ...), so a translating element cancels exactly.
+    The node values enter first as differences (p_1 − p_0, ...), so a translating element cancels exactly. Generic
+    in the vector type: the small kernels call it on float32 values, the finite-strain ones on float64 relative
+    displacements.
     """
     # ξ stage on the node pairs that differ in ξ only: (0,1), (3,2), (4,5), (7,6)
     a0 = p0 + p1

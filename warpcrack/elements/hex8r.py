@@ -141,10 +141,11 @@ class Hex8RArrays:
 
 
 def eval_hex8r_internal_force(model, block, state_in, f_int_out, f_damp_out, energy_out=None, *,
-                              kernel_factory=eval_hex8r_internal_force_kernel) -> wp.Launch:
+                              kernel_factory=eval_hex8r_internal_force_kernel, compensated=False) -> wp.Launch:
     """Recorded launch of the hex8r force of one block: f_int(u_n) into ``f_int_out``; β K v, bulk viscosity and a
     viscous hourglass force into ``f_damp_out``; with ``energy_out`` also the stiffness-form hourglass energy.
-    ``kernel_factory``: the kernel family (same specialisations and arguments), e.g. the finite-strain one."""
+    ``kernel_factory``: the kernel family (same specialisations and arguments), e.g. the finite-strain one;
+    ``compensated``: its kernels also read u's compensation ``state_in.u_comp`` (after u; PHYSICS §1.9)."""
     a = block.arrays
     kernel = kernel_factory(
         orthotropic=not block.material.isotropic, viscous_hourglass=block.hourglass == "viscous",
@@ -153,7 +154,8 @@ def eval_hex8r_internal_force(model, block, state_in, f_int_out, f_damp_out, ene
     energy = energy_out if energy_out is not None else state_in.energy
     return wp.launch(kernel, dim=block.element_count,
                      inputs=[a.elem_nodes, a.elem_shape, a.shape_b, a.shape_gamma, a.shape_volume, a.shape_hourglass,
-                             a.shape_lame, a.shape_D, a.shape_bulk, float(model.beta), state_in.u, state_in.v_half],
+                             a.shape_lame, a.shape_D, a.shape_bulk, float(model.beta), state_in.u]
+                     + ([state_in.u_comp] if compensated else []) + [state_in.v_half],
                      outputs=[f_int_out, f_damp_out, energy], device=model.device, record_cmd=True)
 
 

@@ -23,7 +23,7 @@ def eval_hex8r_finite_force(model, block, state_in, f_int_out, f_damp_out, energ
     viscosity and a viscous hourglass force into ``f_damp_out``; with ``energy_out`` the finite-strain remainder of
     the strain energy and the hourglass energy (``kernels.finite_strain``); hex8r's launcher with the finite kernels."""
     return eval_hex8r_internal_force(model, block, state_in, f_int_out, f_damp_out, energy_out,
-                                     kernel_factory=eval_hex8r_finite_force_kernel)
+                                     kernel_factory=eval_hex8r_finite_force_kernel, compensated=True)
 
 
 class Hex8RFinite(Hex8R):

@@ -61,7 +61,7 @@ def eval_tet4_finite_force(model, block, state_in, f_int_out, f_damp_out, energy
     energy = energy_out if energy_out is not None else state_in.energy
     return wp.launch(kernel, dim=block.element_count,
                      inputs=[a.elem_nodes, a.elem_shape, a.shape_b, a.shape_volume, a.shape_lame, a.shape_D,
-                             a.shape_bulk, float(model.beta), state_in.u, state_in.v_half],
+                             a.shape_bulk, float(model.beta), state_in.u, state_in.u_comp, state_in.v_half],
                      outputs=[f_int_out, f_damp_out, energy], device=model.device, record_cmd=True)
 
 
