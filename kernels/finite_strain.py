@@ -35,13 +35,13 @@ from .hex8r import (add_mean_gradient_forces, add_mean_gradient_forces_and_dampi
 wp.set_module_options(MODULE_OPTIONS)
 
 
-@wp.func
-def relative_displacement(u: wp.array(dtype=wp.vec3), u_comp: wp.array(dtype=wp.vec3), node: int,
-                          u_ref: wp.vec3d, c_ref: wp.vec3d) -> wp.vec3d:
-    """p = (u_node − u_ref) + (c_node − c_ref) [m] in float64: the displacement relative to a reference node, each
-    read with its compensation (u + u_comp, PHYSICS §1.9, §1.16), so that neither the float32 rounding of a large u
-    nor the cancellation of two large u enters the deformation."""
-    return (wp.vec3d(u[node]) - u_ref) + (wp.vec3d(u_comp[node]) - c_ref)
+@wp.func(inline=True)
+def compensated_displacement(u: wp.array(dtype=wp.vec3), u_comp: wp.array(dtype=wp.vec3), node: int) -> wp.vec3d:
+    """u + u_comp [m] in float64 (exact: the compensation holds the bits below u's float32 spacing), the displacement
+    the compensated sums of PHYSICS §1.9 have accumulated. In a rotation u grows to the body's size, and the float32
+    u alone is rounded at ~6e-8 of that every step, a deformation the element would feed back as vibration; the
+    differences p_I = (u + u_comp)_I − (u + u_comp)_0 of these are the element's relative displacements."""
+    return wp.vec3d(u[node]) + wp.vec3d(u_comp[node])
 
 
 @wp.func(inline=True)
@@ -51,8 +51,7 @@ def compensated_gradient_moments(elem_nodes: wp.array2d(dtype=wp.int32), shape_b
     """General shape: H = Σ_I p_I ⊗ b_I in float64 and the hourglass moments q_α = Σ_I γ_Iα p_I (summed in float64,
     returned in float32: they are as small as the deformation), p_I relative to node 0 (p_0 = 0)."""
     n0 = elem_nodes[e, 0]
-    u_ref = wp.vec3d(u[n0])
-    c_ref = wp.vec3d(u_comp[n0])
+    u_ref = compensated_displacement(u, u_comp, n0)
     H = wp.mat33d()
     q0 = wp.vec3d()
     q1 = wp.vec3d()
@@ -60,7 +59,7 @@ def compensated_gradient_moments(elem_nodes: wp.array2d(dtype=wp.int32), shape_b
     q3 = wp.vec3d()
     for I in range(1, 8):
         g_I = shape_gamma[s, I]
-        p_I = relative_displacement(u, u_comp, elem_nodes[e, I], u_ref, c_ref)
+        p_I = compensated_displacement(u, u_comp, elem_nodes[e, I]) - u_ref
         H += wp.outer(p_I, wp.vec3d(shape_b[s, I]))
         q0 += wp.float64(g_I[0]) * p_I
         q1 += wp.float64(g_I[1]) * p_I
@@ -78,8 +77,7 @@ def compensated_gradient_moments_and_rates(elem_nodes: wp.array2d(dtype=wp.int32
     """``compensated_gradient_moments`` and, in float32 in the same pass over the nodes, the rates
     Ḟ = Σ_I v_I ⊗ b_I and r_α = Σ_I γ_Iα v_I (v_{n−½} is not a large number, and the damping it drives is small)."""
     n0 = elem_nodes[e, 0]
-    u_ref = wp.vec3d(u[n0])
-    c_ref = wp.vec3d(u_comp[n0])
+    u_ref = compensated_displacement(u, u_comp, n0)
     H = wp.mat33d()
     q0 = wp.vec3d()
     q1 = wp.vec3d()
@@ -94,7 +92,7 @@ def compensated_gradient_moments_and_rates(elem_nodes: wp.array2d(dtype=wp.int32
         node = elem_nodes[e, I]
         b_I = shape_b[s, I]
         g_I = shape_gamma[s, I]
-        p_I = relative_displacement(u, u_comp, node, u_ref, c_ref)
+        p_I = compensated_displacement(u, u_comp, node) - u_ref
         H += wp.outer(p_I, wp.vec3d(b_I))
         q0 += wp.float64(g_I[0]) * p_I
         q1 += wp.float64(g_I[1]) * p_I
@@ -109,14 +107,26 @@ def compensated_gradient_moments_and_rates(elem_nodes: wp.array2d(dtype=wp.int32
     return H, wp.vec3(q0), wp.vec3(q1), wp.vec3(q2), wp.vec3(q3), Hv, r0, r1, r2, r3
 
 
-@wp.func
-def green_strain(H: wp.mat33d) -> wp.mat33d:
-    """Green–Lagrange strain E = ½ (H + Hᵀ + Hᵀ H) of the displacement gradient H = F − I [-], in float64.
+@wp.func(inline=True)
+def green_strain(H: wp.mat33d) -> wp.mat33:
+    """Green–Lagrange strain E = ½ (H + Hᵀ + Hᵀ H) of the displacement gradient H = F − I [-], formed in float64
+    and returned in float32.
 
     Written from H rather than from Fᵀ F − I, so a small strain is not the difference of two numbers near 1; and in
-    float64, because in a large rotation H is O(1) and E is the small remainder of O(1) terms (PHYSICS §1.16).
+    float64, because in a large rotation H is O(1) and E is the small remainder of O(1) terms (PHYSICS §1.16). Each
+    of the six distinct entries once: E_ij = ½ (H_ij + H_ji + h_i·h_j), h_i the columns of H.
     """
-    return wp.float64(0.5) * (H + wp.transpose(H) + wp.transpose(H) * H)
+    h0 = wp.vec3d(H[0, 0], H[1, 0], H[2, 0])
+    h1 = wp.vec3d(H[0, 1], H[1, 1], H[2, 1])
+    h2 = wp.vec3d(H[0, 2], H[1, 2], H[2, 2])
+    half = wp.float64(0.5)
+    e00 = wp.float32(H[0, 0] + half * wp.dot(h0, h0))
+    e11 = wp.float32(H[1, 1] + half * wp.dot(h1, h1))
+    e22 = wp.float32(H[2, 2] + half * wp.dot(h2, h2))
+    e01 = wp.float32(half * (H[0, 1] + H[1, 0] + wp.dot(h0, h1)))
+    e02 = wp.float32(half * (H[0, 2] + H[2, 0] + wp.dot(h0, h2)))
+    e12 = wp.float32(half * (H[1, 2] + H[2, 1] + wp.dot(h1, h2)))
+    return wp.mat33(e00, e01, e02, e01, e11, e12, e02, e12, e22)
 
 
 @wp.func
@@ -140,7 +150,7 @@ def bulk_viscous_pk1(c_b: wp.float32, F: wp.mat33, Fdot: wp.mat33) -> wp.mat33:
     return (J * p) * wp.transpose(Finv)
 
 
-@wp.func
+@wp.func(inline=True)
 def green_strain_rate(F: wp.mat33, Fdot: wp.mat33) -> wp.mat33:
     """Ė = sym(Fᵀ Ḟ) [1/s]: zero in a rigid spin (Ḟ = W F, W skew), unlike sym(Ḟ)."""
     return wp.float32(0.5) * (wp.transpose(F) * Fdot + wp.transpose(Fdot) * F)
@@ -204,23 +214,21 @@ def eval_hex8r_finite_force_kernel(orthotropic: bool, viscous_hourglass: bool, b
             n6 = elem_nodes[e, 6]
             n7 = elem_nodes[e, 7]
             B = wp.matrix_from_rows(shape_b[s, 0], shape_b[s, 1], shape_b[s, 2])
-            u_ref = wp.vec3d(u_in[n0])
-            c_ref = wp.vec3d(u_comp_in[n0])
+            # in float64 the butterfly's first differences cancel a translation to round-off: no reference node
             U64, h0, h1, h2, h3 = node_moments(
-                wp.vec3d(), relative_displacement(u_in, u_comp_in, n1, u_ref, c_ref),
-                relative_displacement(u_in, u_comp_in, n2, u_ref, c_ref),
-                relative_displacement(u_in, u_comp_in, n3, u_ref, c_ref),
-                relative_displacement(u_in, u_comp_in, n4, u_ref, c_ref),
-                relative_displacement(u_in, u_comp_in, n5, u_ref, c_ref),
-                relative_displacement(u_in, u_comp_in, n6, u_ref, c_ref),
-                relative_displacement(u_in, u_comp_in, n7, u_ref, c_ref))
+                compensated_displacement(u_in, u_comp_in, n0), compensated_displacement(u_in, u_comp_in, n1),
+                compensated_displacement(u_in, u_comp_in, n2), compensated_displacement(u_in, u_comp_in, n3),
+                compensated_displacement(u_in, u_comp_in, n4), compensated_displacement(u_in, u_comp_in, n5),
+                compensated_displacement(u_in, u_comp_in, n6), compensated_displacement(u_in, u_comp_in, n7))
             q0 = wp.vec3(h0)
             q1 = wp.vec3(h1)
             q2 = wp.vec3(h2)
             q3 = wp.vec3(h3)
             Bd = wp.vec3(B[0, 0], B[1, 1], B[2, 2])
             if wp.static(axis_aligned):
-                H = U64 * wp.diag(wp.vec3d(Bd))
+                H = wp.mat33d(U64[0, 0] * wp.float64(Bd[0]), U64[0, 1] * wp.float64(Bd[1]), U64[0, 2] * wp.float64(Bd[2]),
+                              U64[1, 0] * wp.float64(Bd[0]), U64[1, 1] * wp.float64(Bd[1]), U64[1, 2] * wp.float64(Bd[2]),
+                              U64[2, 0] * wp.float64(Bd[0]), U64[2, 1] * wp.float64(Bd[1]), U64[2, 2] * wp.float64(Bd[2]))
             else:
                 H = U64 * wp.mat33d(B)
             if wp.static(need_velocity):
@@ -239,7 +247,7 @@ def eval_hex8r_finite_force_kernel(orthotropic: bool, viscous_hourglass: bool, b
         # PK1 P = F S(E) (times V₀) and the hourglass forces C q_α; E in float64, then S, F and P in float32 (S is
         # proportional to E, so float32 rounds it relative to itself)
         F = wp.mat33(wp.identity(n=3, dtype=wp.float64) + H)
-        E = wp.mat33(green_strain(H))
+        E = green_strain(H)
         lame = shape_lame[s]
         D = shape_D[s]
         if wp.static(orthotropic):  # St Venant–Kirchhoff PK2: S = 𝔻 E
@@ -349,18 +357,17 @@ def eval_tet4_finite_force_kernel(orthotropic: bool, beta_damping: bool, bulk_vi
         s = elem_shape[e]
         # H = Σ_I p_I ⊗ b_I in float64 from the compensated relative displacements (Σ_I b_I = 0; PHYSICS §1.16)
         n0 = elem_nodes[e, 0]
-        u_ref = wp.vec3d(u_in[n0])
-        c_ref = wp.vec3d(u_comp_in[n0])
+        u_ref = compensated_displacement(u_in, u_comp_in, n0)
         H = wp.mat33d()
+        for I in range(1, 4):  # p_0 = 0
+            p_I = compensated_displacement(u_in, u_comp_in, elem_nodes[e, I]) - u_ref
+            H += wp.outer(p_I, wp.vec3d(shape_b[s, I]))
         Hv = wp.mat33(0.0)
-        for I in range(4):
-            node = elem_nodes[e, I]
-            b_I = shape_b[s, I]
-            H += wp.outer(relative_displacement(u_in, u_comp_in, node, u_ref, c_ref), wp.vec3d(b_I))
-            if wp.static(need_velocity):
-                Hv += wp.outer(v_half_in[node], b_I)
+        if wp.static(need_velocity):
+            for I in range(4):
+                Hv += wp.outer(v_half_in[elem_nodes[e, I]], shape_b[s, I])
         F = wp.mat33(wp.identity(n=3, dtype=wp.float64) + H)
-        E = wp.mat33(green_strain(H))
+        E = green_strain(H)
         lame = shape_lame[s]
         D = shape_D[s]
         if wp.static(orthotropic):  # St Venant–Kirchhoff PK2: S = 𝔻 E

@@ -13,8 +13,9 @@ from conftest import STEEL
 
 EPS32 = float(np.finfo(np.float32).eps)
 SIDE = 0.02  # block side [m]
-# spurious force of a rigid rotation: float32 round-off of F (|H| ~ 1) gives |E| ~ few ε, a nodal force of a few
-# ε E A_e; measured ≤ 1.2 ε E A_e (2×2×2 blocks, regular and distorted)
+# spurious force of a rigid rotation: the float32 u (|u| ~ the block's size, no compensation here) and b_I are
+# rounded at ε, so |E| ~ few ε, a nodal force of a few ε E A_e; measured ≤ 1.2 ε E A_e (2×2×2 blocks, regular and
+# distorted)
 ROTATION_FORCE = 32 * EPS32
 STRESS_TOLERANCE = 64 * EPS32  # face resultant of a homogeneous stretch against P·N A₀ (float32, |H| ≤ 0.3)
 
@@ -204,3 +205,56 @@ def test_small_and_finite_agree_at_small_amplitude(device):
         amplitude = np.abs(small).max()
         assert amplitude > 1e-7
         assert np.abs(finite - small).max() < 1e-4 * amplitude, element
+
+
+SPIN_STRAIN = 1e-6  # strain / kinetic energy of the free spin: its centrifugal breathing is 1.1e-7 to 2.7e-7 here
+# (hex8i corotational: 2.6e-7); a deformation read from the float32 u, or H rounded to float32, fed it 1e-3 per turn
+SPIN_ANGULAR_MOMENTUM = 1e-5  # relative drift of Σ m x × v (1.9e-6 to 2.5e-6 after two revolutions: float32 v)
+
+
+def _spinning_block():
+    """examples/spinning_block.py as a module (its cube, speed and float64 measures)."""
+    import importlib.util
+    import os
+
+    path = os.path.join(os.path.dirname(__file__), "..", "examples", "spinning_block.py")
+    spec = importlib.util.spec_from_file_location("examples_spinning_block", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("element,shape,distort", (("hex8r", "hexahedron", False), ("hex8r", "hexahedron", True),
+                                                   ("tet4", "tetra", False)))
+def test_free_spin_stores_no_strain_and_keeps_its_angular_momentum(device, element, shape, distort):
+    """VERIFICATION rung 24, PHYSICS §1.16: the example's steel cube (2×2×2 cells) spun about z, undamped, through
+    two revolutions (axis-aligned butterfly, general path with the centre node moved, tet4): the strain energy, in
+    float64 with each element's polar rotation and in the run's own record, stays at the centrifugal breathing and
+    the angular momentum holds. With H and E from the float32 u in float32 the ratio reached 1.3e-3 to 4.7e-3."""
+    spin = _spinning_block()
+    mesh = box_mesh(spin.SIDE, spin.SIDE, [Layer(spin.SIDE, 2, "block", spin.STEEL)], 2, 2, element_shape=shape)
+    mesh.points -= mesh.points.mean(axis=0)
+    if distort:
+        mesh.points[np.argmin(np.linalg.norm(mesh.points, axis=1))] += [1e-4, 2e-4, -1e-4]
+    c_d = np.sqrt(spin.STEEL.E * (1 - spin.STEEL.nu) / (spin.STEEL.rho * (1 + spin.STEEL.nu) *
+                                                       (1 - 2 * spin.STEEL.nu)))
+    omega = spin.EDGE_SPEED_OVER_WAVE_SPEED * c_d / (spin.SIDE / np.sqrt(2.0))
+    builder = mesh.to_builder(element=element, kinematics="finite")
+    builder.set_initial_velocity(np.cross([0.0, 0.0, omega], mesh.points))
+    model = builder.finalize(device)
+    if element == "hex8r":
+        assert model.blocks[0].arrays.parallelepiped is not distort  # the butterfly, or the general path
+    dt = 0.9 * model.stable_dt
+    steps = int(np.ceil(2 * np.pi / omega / 8 / dt))
+    sim = wc.Simulation(model, dt, outputs=wc.Outputs(energy_interval=steps * dt / 2),
+                        checks=wc.Checks(energy_tolerance=None))
+    L0 = spin.angular_momentum(model, sim.state)
+    kinetic = 0.5 * float(np.sum(model.mass_host[:, None] * model.initial_velocity**2))
+    for _ in range(16):
+        e = sim.run(steps=steps).energy
+        strain = spin.objective_strain_energy(model, spin.displacement(sim.state))
+        assert strain < SPIN_STRAIN * kinetic, strain / kinetic
+        assert np.max(np.abs(e["internal_J"]) / e["kinetic_J"]) < SPIN_STRAIN
+        L = spin.angular_momentum(model, sim.state)
+        assert np.linalg.norm(L - L0) < SPIN_ANGULAR_MOMENTUM * np.linalg.norm(L0)
+    assert sim.time * omega >= 4 * np.pi
