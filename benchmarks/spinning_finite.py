@@ -78,7 +78,8 @@ def run(case: str, revolutions: int, damping_ratio: float, rotated: bool = False
     a = model.blocks[0].arrays
     path = ("axis-aligned" if getattr(a, "axis_aligned", False) else
             "parallelepiped" if getattr(a, "parallelepiped", False) else "general")
-    return {"case": case, "kinematics": kinematics, "edge_speed": edge_speed, "path": path if case != "tet4" else "tet4", "damping_ratio": damping_ratio,
+    return {"case": case, "kinematics": kinematics, "edge_speed": edge_speed,
+            "path": path if case != "tet4" else "tet4", "damping_ratio": damping_ratio,
             "revolutions": revolutions, "steps": sim.step_count, "max_strain_over_kinetic": max(ratios),
             "max_solver_strain_over_kinetic": max(solver_ratios), "angular_momentum_drift": max(drifts),
             "total_energy_change": (totals[-1] - totals[0]) / kinetic0}

@@ -12,6 +12,11 @@ a rigid rotation included — gives q_α = 0 exactly. For a deformed element tur
 F&B, R (C γ (Rᵀ q)), is C γ q because C is a scalar: the hourglass force turns with the element without a polar
 decomposition, its resultant is zero and its moment Σ_α q_α × C q_α is zero (angular momentum is kept).
 
+Precision (PHYSICS §1.16): in a rotation H is O(1) and E the small remainder of its terms, so the deformation is
+formed in float64 from u read with its compensation (u + u_comp, PHYSICS §1.9): H = Σ_I p_I ⊗ b_I with the relative
+displacements p_I = (u + u_comp)_I − (u + u_comp)_0 (the butterfly paths take the nodal values whole), E and the
+hourglass moments q_α; E and q_α are rounded to float32 once, and S, F, P, the rates and the forces are float32.
+
 Damping in the current configuration: Rayleigh β gives S_d = β 𝔻 Ė with Ė = sym(Fᵀ Ḟ) (objective: zero in a rigid
 spin) and the hourglass damping (β C, or the viscous form) acts on the corotated rates r_α − W q_α, W = skew(Ḟ F⁻¹);
 the bulk viscosity the Cauchy pressure c_b J^{1/3} tr(Ḟ F⁻¹) I (current element size, current volume rate),
@@ -108,13 +113,30 @@ def compensated_gradient_moments_and_rates(elem_nodes: wp.array2d(dtype=wp.int32
 
 
 @wp.func(inline=True)
-def green_strain(H: wp.mat33d) -> wp.mat33:
-    """Green–Lagrange strain E = ½ (H + Hᵀ + Hᵀ H) of the displacement gradient H = F − I [-], formed in float64
-    and returned in float32.
+def axis_aligned_gradient_float64(U: wp.mat33d, Bd: wp.vec3) -> wp.mat33d:
+    """``hex8r.axis_aligned_gradient`` in float64: H = U diag(Bd) from the float64 linear moments U."""
+    d = wp.vec3d(Bd)
+    return wp.mat33d(U[0, 0] * d[0], U[0, 1] * d[1], U[0, 2] * d[2],
+                     U[1, 0] * d[0], U[1, 1] * d[1], U[1, 2] * d[2],
+                     U[2, 0] * d[0], U[2, 1] * d[1], U[2, 2] * d[2])
 
-    Written from H rather than from Fᵀ F − I, so a small strain is not the difference of two numbers near 1; and in
-    float64, because in a large rotation H is O(1) and E is the small remainder of O(1) terms (PHYSICS §1.16). Each
-    of the six distinct entries once: E_ij = ½ (H_ij + H_ji + h_i·h_j), h_i the columns of H.
+
+@wp.func
+def green_strain(H: wp.mat33) -> wp.mat33:
+    """Green–Lagrange strain E = ½ (H + Hᵀ + Hᵀ H) of the displacement gradient H = F − I [-].
+
+    Written from H rather than from Fᵀ F − I, so a small strain is not the difference of two numbers near 1. In
+    float32 (the field output's); the force kernels use ``green_strain_rounded``.
+    """
+    return wp.float32(0.5) * (H + wp.transpose(H) + wp.transpose(H) * H)
+
+
+@wp.func(inline=True)
+def green_strain_rounded(H: wp.mat33d) -> wp.mat33:
+    """``green_strain`` of a float64 H, formed in float64 and rounded once to float32 [-], for the force kernels: in
+    a large rotation H is O(1) and E is the small remainder of O(1) terms, so neither H nor the products may be
+    rounded to float32 first (PHYSICS §1.16). Each of the six distinct entries once: E_ij = ½ (H_ij + H_ji + h_i·h_j),
+    h_i the columns of H.
     """
     h0 = wp.vec3d(H[0, 0], H[1, 0], H[2, 0])
     h1 = wp.vec3d(H[0, 1], H[1, 1], H[2, 1])
@@ -226,9 +248,7 @@ def eval_hex8r_finite_force_kernel(orthotropic: bool, viscous_hourglass: bool, b
             q3 = wp.vec3(h3)
             Bd = wp.vec3(B[0, 0], B[1, 1], B[2, 2])
             if wp.static(axis_aligned):
-                H = wp.mat33d(U64[0, 0] * wp.float64(Bd[0]), U64[0, 1] * wp.float64(Bd[1]), U64[0, 2] * wp.float64(Bd[2]),
-                              U64[1, 0] * wp.float64(Bd[0]), U64[1, 1] * wp.float64(Bd[1]), U64[1, 2] * wp.float64(Bd[2]),
-                              U64[2, 0] * wp.float64(Bd[0]), U64[2, 1] * wp.float64(Bd[1]), U64[2, 2] * wp.float64(Bd[2]))
+                H = axis_aligned_gradient_float64(U64, Bd)
             else:
                 H = U64 * wp.mat33d(B)
             if wp.static(need_velocity):
@@ -247,7 +267,7 @@ def eval_hex8r_finite_force_kernel(orthotropic: bool, viscous_hourglass: bool, b
         # PK1 P = F S(E) (times V₀) and the hourglass forces C q_α; E in float64, then S, F and P in float32 (S is
         # proportional to E, so float32 rounds it relative to itself)
         F = wp.mat33(wp.identity(n=3, dtype=wp.float64) + H)
-        E = green_strain(H)
+        E = green_strain_rounded(H)
         lame = shape_lame[s]
         D = shape_D[s]
         if wp.static(orthotropic):  # St Venant–Kirchhoff PK2: S = 𝔻 E
@@ -367,7 +387,7 @@ def eval_tet4_finite_force_kernel(orthotropic: bool, beta_damping: bool, bulk_vi
             for I in range(4):
                 Hv += wp.outer(v_half_in[elem_nodes[e, I]], shape_b[s, I])
         F = wp.mat33(wp.identity(n=3, dtype=wp.float64) + H)
-        E = green_strain(H)
+        E = green_strain_rounded(H)
         lame = shape_lame[s]
         D = shape_D[s]
         if wp.static(orthotropic):  # St Venant–Kirchhoff PK2: S = 𝔻 E
