@@ -42,8 +42,8 @@ wp.set_module_options(MODULE_OPTIONS)
 
 @wp.func(inline=True)
 def compensated_displacement(u: wp.array(dtype=wp.vec3), u_comp: wp.array(dtype=wp.vec3), node: int) -> wp.vec3d:
-    """u + u_comp [m] in float64 (exact: the compensation holds the bits below u's float32 spacing), the displacement
-    the compensated sums of PHYSICS §1.9 have accumulated. In a rotation u grows to the body's size, and the float32
+    """u + u_comp [m] in float64 (to ~1e-16 of u: the compensation holds what lies below u's float32 spacing), the
+    displacement the compensated sums of PHYSICS §1.9 have accumulated. In a rotation u grows to the body's size, and the float32
     u alone is rounded at ~6e-8 of that every step, a deformation the element would feed back as vibration; the
     differences p_I = (u + u_comp)_I − (u + u_comp)_0 of these are the element's relative displacements."""
     return wp.vec3d(u[node]) + wp.vec3d(u_comp[node])
@@ -172,7 +172,7 @@ def bulk_viscous_pk1(c_b: wp.float32, F: wp.mat33, Fdot: wp.mat33) -> wp.mat33:
     return (J * p) * wp.transpose(Finv)
 
 
-@wp.func(inline=True)
+@wp.func
 def green_strain_rate(F: wp.mat33, Fdot: wp.mat33) -> wp.mat33:
     """Ė = sym(Fᵀ Ḟ) [1/s]: zero in a rigid spin (Ḟ = W F, W skew), unlike sym(Ḟ)."""
     return wp.float32(0.5) * (wp.transpose(F) * Fdot + wp.transpose(Fdot) * F)
