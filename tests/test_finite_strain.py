@@ -224,17 +224,21 @@ def _spinning_block():
     return module
 
 
-@pytest.mark.parametrize("element,shape,distort", (("hex8r", "hexahedron", False), ("hex8r", "hexahedron", True),
-                                                   ("tet4", "tetra", False)))
-def test_free_spin_stores_no_strain_and_keeps_its_angular_momentum(device, element, shape, distort):
+@pytest.mark.parametrize("element,shape,path", (("hex8r", "hexahedron", "axis-aligned"),
+                                                ("hex8r", "hexahedron", "parallelepiped"),
+                                                ("hex8r", "hexahedron", "general"), ("tet4", "tetra", None)))
+def test_free_spin_stores_no_strain_and_keeps_its_angular_momentum(device, element, shape, path):
     """VERIFICATION rung 24, PHYSICS §1.16: the example's steel cube (2×2×2 cells) spun about z, undamped, through
-    two revolutions (axis-aligned butterfly, general path with the centre node moved, tet4): the strain energy, in
-    float64 with each element's polar rotation and in the run's own record, stays at the centrifugal breathing and
-    the angular momentum holds. With H and E from the float32 u in float32 the ratio reached 1.3e-3 to 4.7e-3."""
+    two revolutions (hex8r on its three paths: the cube, the cube turned 30° about x, the cube with its centre node
+    moved; tet4): the strain energy, in float64 with each element's polar rotation and in the run's own record,
+    stays at the centrifugal breathing and the angular momentum holds. With H and E from the float32 u in float32
+    the ratio reached 1.3e-3 to 4.7e-3."""
     spin = _spinning_block()
     mesh = box_mesh(spin.SIDE, spin.SIDE, [Layer(spin.SIDE, 2, "block", spin.STEEL)], 2, 2, element_shape=shape)
     mesh.points -= mesh.points.mean(axis=0)
-    if distort:
+    if path == "parallelepiped":
+        mesh.points = mesh.points @ _rotation(np.radians(30.0), (1.0, 0.0, 0.0)).T
+    elif path == "general":
         mesh.points[np.argmin(np.linalg.norm(mesh.points, axis=1))] += [1e-4, 2e-4, -1e-4]
     c_d = np.sqrt(spin.STEEL.E * (1 - spin.STEEL.nu) / (spin.STEEL.rho * (1 + spin.STEEL.nu) *
                                                        (1 - 2 * spin.STEEL.nu)))
@@ -243,7 +247,10 @@ def test_free_spin_stores_no_strain_and_keeps_its_angular_momentum(device, eleme
     builder.set_initial_velocity(np.cross([0.0, 0.0, omega], mesh.points))
     model = builder.finalize(device)
     if element == "hex8r":
-        assert model.blocks[0].arrays.parallelepiped is not distort  # the butterfly, or the general path
+        arrays = model.blocks[0].arrays
+        assert (arrays.parallelepiped, arrays.axis_aligned) == {"axis-aligned": (True, True),
+                                                                "parallelepiped": (True, False),
+                                                                "general": (False, False)}[path]
     dt = 0.9 * model.stable_dt
     steps = int(np.ceil(2 * np.pi / omega / 8 / dt))
     sim = wc.Simulation(model, dt, outputs=wc.Outputs(energy_interval=steps * dt / 2),
