@@ -207,9 +207,9 @@ def test_small_and_finite_agree_at_small_amplitude(device):
         assert np.abs(finite - small).max() < 1e-4 * amplitude, element
 
 
-SPIN_STRAIN = 1e-6  # strain / kinetic energy of the free spin: its centrifugal breathing is 1.1e-7 to 2.7e-7 here
-# (hex8i corotational: 2.6e-7); a deformation read from the float32 u, or H rounded to float32, fed it 1e-3 per turn
-SPIN_ANGULAR_MOMENTUM = 1e-5  # relative drift of Σ m x × v (1.9e-6 to 2.5e-6 after two revolutions: float32 v)
+SPIN_STRAIN = 1e-6  # strain / kinetic energy of the free spin: its centrifugal breathing is 1.1e-7 to 3.5e-7 here
+# (hex8i corotational: 2.6e-7); a deformation read from the float32 u, or H rounded to float32, fed it ~1e-3 per turn
+SPIN_ANGULAR_MOMENTUM = 1e-5  # relative drift of Σ m x × v (≤ 2.5e-6 after two revolutions: the float32 velocity)
 
 
 def _spinning_block():
