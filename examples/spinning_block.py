@@ -22,6 +22,7 @@ computed here in float64, for either kinematics.
 
     python examples/spinning_block.py --json out.json
     python examples/spinning_block.py --kinematics small --revolutions 2
+    python examples/spinning_block.py --kinematics finite --element hex8r
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import numpy as np
 
 import warpcrack as wc
 from warpcrack import example
+from warpcrack.elements import ElementError
 from warpcrack.elements.corotational import fit_vectors
 from warpcrack.mesh import Layer, box_mesh
 
@@ -114,15 +116,19 @@ def run(kinematics="corotational", revolutions=10, element="hex8i", damping_rati
 
 def main(argv=None):
     p = example.parser(__doc__, quick_help="two revolutions instead of ten")
-    p.add_argument("--kinematics", default="corotational", choices=["small", "corotational"])
+    p.add_argument("--kinematics", default="corotational", choices=["small", "corotational", "finite"],
+                   help="finite: with --element hex8r (the element's large-rotation kinematics, PHYSICS §1.16)")
     p.add_argument("--element", default="hex8i")
     p.add_argument("--revolutions", type=int, default=10)
     p.add_argument("--damping-ratio", type=float, default=DAMPING_RATIO,
                    help="ξ of stiffness-proportional damping at the highest element frequency (0: undamped)")
     args = p.parse_args(argv)
     with example.on_device(args.device):
-        numbers = run(args.kinematics, 2 if args.quick else args.revolutions, args.element, args.damping_ratio,
-                      args.device)
+        try:
+            numbers = run(args.kinematics, 2 if args.quick else args.revolutions, args.element, args.damping_ratio,
+                          args.device)
+        except ElementError as e:  # an element without the kinematics asked for: say so, as for a bad option
+            p.error(str(e))
     example.print_numbers({k: v for k, v in numbers.items() if not isinstance(v, str)}, width=32)
     example.write_json(numbers, args.json)
     return numbers
