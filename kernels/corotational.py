@@ -25,6 +25,7 @@ import warp as wp
 
 from . import MODULE_OPTIONS
 from .energy import E_STRAIN
+from .integrate import compensated_displacement
 from .stored_stiffness import stiffness_product
 
 wp.set_module_options(MODULE_OPTIONS)
@@ -106,14 +107,13 @@ def eval_corotational_force_kernel(node_count: int, beta_damping: bool, bulk_vis
         e = wp.tid()
         s = elem_shape[e]
         n0 = elem_nodes[e, 0]
-        u_ref = wp.vec3d(u_in[n0]) + wp.vec3d(u_comp_in[n0])
+        u_ref = compensated_displacement(u_in, u_comp_in, n0)
         X_ref = shape_X[s, 0]
         # deformed positions q_I relative to node 0 and the least-squares deformation gradient F = Σ q_I ⊗ Y_I
         q = mat_e()
         F = wp.mat33d()
         for I in range(wp.static(node_count)):
-            node = elem_nodes[e, I]
-            q_I = (shape_X[s, I] - X_ref) + ((wp.vec3d(u_in[node]) + wp.vec3d(u_comp_in[node])) - u_ref)
+            q_I = (shape_X[s, I] - X_ref) + (compensated_displacement(u_in, u_comp_in, elem_nodes[e, I]) - u_ref)
             q[I] = q_I
             F += wp.outer(q_I, shape_Y[s, I])
         R = polar_rotation(F)

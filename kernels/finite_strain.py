@@ -33,20 +33,12 @@ import warp as wp
 
 from . import MODULE_OPTIONS
 from .energy import E_HOURGLASS, E_STRAIN
+from .integrate import compensated_displacement
 from .hex8r import (add_mean_gradient_forces, add_mean_gradient_forces_and_damping, add_to_nodes,
                     anisotropic_stress, axis_aligned_force_moments, axis_aligned_gradient, hourglass_energy,
                     isotropic_stress, mat66, node_moments, node_values, parallelepiped_gradient)
 
 wp.set_module_options(MODULE_OPTIONS)
-
-
-@wp.func(inline=True)
-def compensated_displacement(u: wp.array(dtype=wp.vec3), u_comp: wp.array(dtype=wp.vec3), node: int) -> wp.vec3d:
-    """u + u_comp [m] in float64 (to ~1e-16 of u: the compensation holds what lies below u's float32 spacing), the
-    displacement the compensated sums of PHYSICS §1.9 have accumulated. In a rotation u grows to the body's size, and the float32
-    u alone is rounded at ~6e-8 of that every step, a deformation the element would feed back as vibration; the
-    differences p_I = (u + u_comp)_I − (u + u_comp)_0 of these are the element's relative displacements."""
-    return wp.vec3d(u[node]) + wp.vec3d(u_comp[node])
 
 
 @wp.func(inline=True)
@@ -110,15 +102,6 @@ def compensated_gradient_moments_and_rates(elem_nodes: wp.array2d(dtype=wp.int32
         r2 += g_I[2] * v_I
         r3 += g_I[3] * v_I
     return H, wp.vec3(q0), wp.vec3(q1), wp.vec3(q2), wp.vec3(q3), Hv, r0, r1, r2, r3
-
-
-@wp.func(inline=True)
-def axis_aligned_gradient_float64(U: wp.mat33d, Bd: wp.vec3) -> wp.mat33d:
-    """``hex8r.axis_aligned_gradient`` in float64: H = U diag(Bd) from the float64 linear moments U."""
-    d = wp.vec3d(Bd)
-    return wp.mat33d(U[0, 0] * d[0], U[0, 1] * d[1], U[0, 2] * d[2],
-                     U[1, 0] * d[0], U[1, 1] * d[1], U[1, 2] * d[2],
-                     U[2, 0] * d[0], U[2, 1] * d[1], U[2, 2] * d[2])
 
 
 @wp.func
@@ -248,9 +231,9 @@ def eval_hex8r_finite_force_kernel(orthotropic: bool, viscous_hourglass: bool, b
             q3 = wp.vec3(h3)
             Bd = wp.vec3(B[0, 0], B[1, 1], B[2, 2])
             if wp.static(axis_aligned):
-                H = axis_aligned_gradient_float64(U64, Bd)
+                H = axis_aligned_gradient(U64, wp.vec3d(Bd))
             else:
-                H = U64 * wp.mat33d(B)
+                H = parallelepiped_gradient(U64, wp.mat33d(B))
             if wp.static(need_velocity):
                 V, r0, r1, r2, r3 = node_moments(v_half_in[n0], v_half_in[n1], v_half_in[n2], v_half_in[n3],
                                                  v_half_in[n4], v_half_in[n5], v_half_in[n6], v_half_in[n7])

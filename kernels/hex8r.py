@@ -150,11 +150,11 @@ def add_mean_gradient_forces_and_damping(f: wp.array(dtype=wp.vec3), fd: wp.arra
 
 
 @wp.func
-def scale_columns(A: wp.mat33, d: wp.vec3) -> wp.mat33:
-    """A diag(d)."""
-    return wp.mat33(A[0, 0] * d[0], A[0, 1] * d[1], A[0, 2] * d[2],
-                    A[1, 0] * d[0], A[1, 1] * d[1], A[1, 2] * d[2],
-                    A[2, 0] * d[0], A[2, 1] * d[1], A[2, 2] * d[2])
+def scale_columns(A: Any, d: Any):
+    """A diag(d), in A's precision (float32 here; float64 for the finite-strain kernels' gradient)."""
+    return type(A)(A[0, 0] * d[0], A[0, 1] * d[1], A[0, 2] * d[2],
+                   A[1, 0] * d[0], A[1, 1] * d[1], A[1, 2] * d[2],
+                   A[2, 0] * d[0], A[2, 1] * d[1], A[2, 2] * d[2])
 
 
 @wp.func
@@ -173,14 +173,15 @@ def add_to_nodes(f: wp.array(dtype=wp.vec3), n0: int, n1: int, n2: int, n3: int,
 
 
 @wp.func(inline=True)
-def parallelepiped_gradient(U: wp.mat33, B: wp.mat33) -> wp.mat33:
-    """Parallelepiped: H = [U_ξ U_η U_ζ] B from the linear moments U of the node values."""
+def parallelepiped_gradient(U: Any, B: Any):
+    """Parallelepiped: H = [U_ξ U_η U_ζ] B from the linear moments U of the node values (U and B of one
+    precision)."""
     return U * B
 
 
 @wp.func(inline=True)
-def axis_aligned_gradient(U: wp.mat33, Bd: wp.vec3) -> wp.mat33:
-    """Axis-aligned box (B diagonal, entries Bd): H = U diag(Bd)."""
+def axis_aligned_gradient(U: Any, Bd: Any):
+    """Axis-aligned box (B diagonal, entries Bd): H = U diag(Bd) (U and Bd of one precision)."""
     return scale_columns(U, Bd)
 
 

@@ -79,6 +79,15 @@ def compensated_add(u: wp.vec3, du: wp.vec3, c: wp.vec3):
     return u_new, y - taken
 
 
+@wp.func(inline=True)
+def compensated_displacement(u: wp.array(dtype=wp.vec3), u_comp: wp.array(dtype=wp.vec3), node: int) -> wp.vec3d:
+    """u + u_comp [m] of ``node`` in float64: the displacement ``compensated_add`` has accumulated, to ~1e-16 of u
+    (the compensation holds what lies below u's float32 spacing). In a rotation u grows to the body's size and the
+    float32 u alone is rounded at ~6e-8 of that every step, a deformation an element would feed back as vibration;
+    the large-rotation element kernels form their relative displacements from this (PHYSICS §1.9, §1.15, §1.16)."""
+    return wp.vec3d(u[node]) + wp.vec3d(u_comp[node])
+
+
 @wp.func
 def half_step_velocity(v_state: wp.vec3, acc: wp.vec3, h: wp.float32, lag: wp.float32):
     """PHYSICS §1.2 E3: (v_{n−½}, v_{n+½} = v_{n−½} + h a_n) from the state's velocity, with h and lag of
