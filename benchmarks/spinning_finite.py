@@ -21,9 +21,6 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "examples"))
 
-import warpcrack as wc  # noqa: E402
-from warpcrack.mesh import Layer, box_mesh  # noqa: E402
-
 import spinning_block as sb  # noqa: E402
 
 CASES = {  # name: (element, element_shape, move the centre node off the grid)
@@ -38,8 +35,7 @@ def build_model(case: str, damping_ratio: float, rotated: bool = False, kinemati
     """The example's cube for ``case`` spun about z at ``edge_speed`` (of c_d) (``rotated``: the cube turned 30°
     about x first, so that the butterfly takes its parallelepiped, not axis-aligned, path); returns (model, ω)."""
     element, shape, general = CASES[case]
-    mesh = box_mesh(sb.SIDE, sb.SIDE, [Layer(sb.SIDE, 2, "block", sb.STEEL)], 2, 2, element_shape=shape)
-    mesh.points -= mesh.points.mean(axis=0)
+    mesh = sb.cube_mesh(element_shape=shape)
     if general:
         centre = np.argmin(np.linalg.norm(mesh.points, axis=1))
         mesh.points[centre] += [1e-4, 2e-4, -1e-4]
@@ -47,42 +43,20 @@ def build_model(case: str, damping_ratio: float, rotated: bool = False, kinemati
         th = np.radians(30.0)
         Rx = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(th), -np.sin(th)], [0.0, np.sin(th), np.cos(th)]])
         mesh.points = mesh.points @ Rx.T
-    c_d = np.sqrt(sb.STEEL.E * (1 - sb.STEEL.nu) / (sb.STEEL.rho * (1 + sb.STEEL.nu) * (1 - 2 * sb.STEEL.nu)))
-    omega = edge_speed * c_d / (sb.SIDE / np.sqrt(2.0))
-    omega_max = 2.0 / mesh.to_builder(element=element).finalize(device).element_dt_undamped.min()
-    builder = mesh.to_builder(element=element, kinematics=kinematics)
-    builder.set_initial_velocity(np.cross([0.0, 0.0, omega], mesh.points))
-    builder.set_rayleigh_damping(beta=2.0 * damping_ratio / omega_max)
-    return builder.finalize(device), omega
+    return sb.build_model(kinematics, element, damping_ratio=damping_ratio, device=device, mesh=mesh,
+                          edge_speed=edge_speed)
 
 
 def run(case: str, revolutions: int, damping_ratio: float, rotated: bool = False, dt_factor: float = 0.9,
         kinematics: str = "finite", edge_speed: float = sb.EDGE_SPEED_OVER_WAVE_SPEED):
-    """The example's ``run`` loop (8 samples per revolution) for one case; returns its numbers."""
+    """The example's spin (``spinning_block.spin``: 8 samples per revolution) for one case; returns its numbers."""
     model, omega = build_model(case, damping_ratio, rotated, kinematics, edge_speed)
-    period = 2 * np.pi / omega
-    dt = dt_factor * model.stable_dt
-    steps = int(np.ceil(period / sb.SAMPLES_PER_REVOLUTION / dt))
-    sim = wc.Simulation(model, dt, outputs=wc.Outputs(energy_interval=steps * dt / 4),
-                        checks=wc.Checks(energy_tolerance=None))
-    L0 = sb.angular_momentum(model, sim.state)
-    kinetic0 = 0.5 * float(np.sum(model.mass_host[:, None] * model.initial_velocity**2))
-    ratios, drifts, solver_ratios, totals = [], [], [], []
-    for _ in range(revolutions * sb.SAMPLES_PER_REVOLUTION):
-        result = sim.run(steps=steps)
-        ratios.append(sb.objective_strain_energy(model, sb.displacement(sim.state)) / kinetic0)
-        drifts.append(float(np.linalg.norm(sb.angular_momentum(model, sim.state) - L0) / np.linalg.norm(L0)))
-        e = result.energy
-        solver_ratios.append(float(np.max(np.abs(e["internal_J"]) / np.abs(e["kinetic_J"]))))
-        totals.append(float(np.asarray(e["total_J"])[-1]))
     a = model.blocks[0].arrays
     path = ("axis-aligned" if getattr(a, "axis_aligned", False) else
             "parallelepiped" if getattr(a, "parallelepiped", False) else "general")
     return {"case": case, "kinematics": kinematics, "edge_speed": edge_speed,
             "path": path if case != "tet4" else "tet4", "damping_ratio": damping_ratio,
-            "revolutions": revolutions, "steps": sim.step_count, "max_strain_over_kinetic": max(ratios),
-            "max_solver_strain_over_kinetic": max(solver_ratios), "angular_momentum_drift": max(drifts),
-            "total_energy_change": (totals[-1] - totals[0]) / kinetic0}
+            **sb.spin(model, omega, revolutions, dt_factor)}
 
 
 def main(argv=None):

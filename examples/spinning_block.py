@@ -42,13 +42,21 @@ SAMPLES_PER_REVOLUTION = 8
 DAMPING_RATIO = 0.0  # ξ of Rayleigh β at the highest element frequency (none: the test is of the undamped motion)
 
 
-def build_model(kinematics="corotational", element="hex8i", n=2, damping_ratio=DAMPING_RATIO, device="cpu"):
-    """The cube centred at the origin with v_0 = ω × X about z and Rayleigh β giving ``damping_ratio`` at the
-    highest element frequency; returns (model, ω [rad/s])."""
-    mesh = box_mesh(SIDE, SIDE, [Layer(SIDE, n, "block", STEEL)], n, n)
+def cube_mesh(n=2, element_shape="hexahedron"):
+    """The n×n×n steel cube of side ``SIDE`` centred at the origin (``element_shape`` "tetra": gmsh's tetrahedra)."""
+    mesh = box_mesh(SIDE, SIDE, [Layer(SIDE, n, "block", STEEL)], n, n, element_shape=element_shape)
     mesh.points -= mesh.points.mean(axis=0)
+    return mesh
+
+
+def build_model(kinematics="corotational", element="hex8i", n=2, damping_ratio=DAMPING_RATIO, device="cpu",
+                mesh=None, edge_speed=EDGE_SPEED_OVER_WAVE_SPEED):
+    """The cube (``mesh``, centred at the origin; default ``cube_mesh(n)``) with v_0 = ω × X about z, ω from
+    ``edge_speed`` (ω (SIDE/√2) / c_d), and Rayleigh β giving ``damping_ratio`` at the highest element frequency;
+    returns (model, ω [rad/s])."""
+    mesh = cube_mesh(n) if mesh is None else mesh
     c_d = np.sqrt(STEEL.E * (1 - STEEL.nu) / (STEEL.rho * (1 + STEEL.nu) * (1 - 2 * STEEL.nu)))
-    omega = EDGE_SPEED_OVER_WAVE_SPEED * c_d / (SIDE / np.sqrt(2.0))
+    omega = edge_speed * c_d / (SIDE / np.sqrt(2.0))
     omega_max = 2.0 / mesh.to_builder(element=element).finalize(device).element_dt_undamped.min()
     builder = mesh.to_builder(element=element, kinematics=kinematics)
     builder.set_initial_velocity(np.cross([0.0, 0.0, omega], mesh.points))
@@ -86,16 +94,19 @@ def angular_momentum(model, state) -> np.ndarray:
     return np.sum(model.mass_host[:, None] * np.cross(x, v), axis=0)
 
 
-def run(kinematics="corotational", revolutions=10, element="hex8i", damping_ratio=DAMPING_RATIO, device="cpu"):
-    model, omega = build_model(kinematics, element, damping_ratio=damping_ratio, device=device)
+def spin(model, omega, revolutions=10, dt_factor=0.9) -> dict:
+    """Run ``model`` (spinning at ω [rad/s]) through ``revolutions`` at Δt = ``dt_factor`` × the stable step,
+    sampled ``SAMPLES_PER_REVOLUTION`` times a revolution (the run's own energy record four times as often): the
+    largest strain/kinetic energy ratio both ways, the angular momentum drift, the total energy's change, the size
+    change and the largest rotation a small run saw."""
     period = 2 * np.pi / omega
-    dt = 0.9 * model.stable_dt
+    dt = dt_factor * model.stable_dt
     steps = int(np.ceil(period / SAMPLES_PER_REVOLUTION / dt))
     sim = wc.Simulation(model, dt, outputs=wc.Outputs(energy_interval=steps * dt / 4),
                         checks=wc.Checks(energy_tolerance=None))
     L0 = angular_momentum(model, sim.state)
     kinetic0 = 0.5 * float(np.sum(model.mass_host[:, None] * model.initial_velocity**2))
-    ratios, drifts, solver_ratios, wall = [], [], [], 0.0
+    ratios, drifts, solver_ratios, totals, wall = [], [], [], [], 0.0
     for _ in range(revolutions * SAMPLES_PER_REVOLUTION):
         result = sim.run(steps=steps)
         wall += result.wall_s
@@ -104,14 +115,22 @@ def run(kinematics="corotational", revolutions=10, element="hex8i", damping_rati
         drifts.append(float(np.linalg.norm(angular_momentum(model, sim.state) - L0) / np.linalg.norm(L0)))
         e = result.energy
         solver_ratios.append(float(np.max(np.abs(e["internal_J"]) / np.abs(e["kinetic_J"]))))
+        totals.append(float(np.asarray(e["total_J"])[-1]))
     x = model.coords + displacement(sim.state)
-    return {"kinematics": kinematics, "element": element, "damping_ratio": damping_ratio,
-            "revolutions": sim.time / period, "steps": sim.step_count,
+    return {"revolutions": sim.time / period, "steps": sim.step_count,
             "omega_rad_s": omega, "max_strain_over_kinetic": max(ratios),
             "max_solver_strain_over_kinetic": max(solver_ratios), "angular_momentum_drift": max(drifts),
+            "total_energy_change": (totals[-1] - totals[0]) / kinetic0,
             "size_growth": float(np.sqrt(np.mean(np.sum(x**2, axis=1)) /
                                          np.mean(np.sum(model.coords**2, axis=1))) - 1.0),
             "max_rotation_deg": result.max_rotation_deg, "wall_s": wall}
+
+
+def run(kinematics="corotational", revolutions=10, element="hex8i", damping_ratio=DAMPING_RATIO, device="cpu"):
+    """The example: the 2×2×2 cube of ``element`` with ``kinematics`` spun through ``revolutions`` (``spin``)."""
+    model, omega = build_model(kinematics, element, damping_ratio=damping_ratio, device=device)
+    return {"kinematics": kinematics, "element": element, "damping_ratio": damping_ratio,
+            **spin(model, omega, revolutions)}
 
 
 def main(argv=None):

@@ -234,18 +234,12 @@ def test_free_spin_stores_no_strain_and_keeps_its_angular_momentum(device, eleme
     stays at the centrifugal breathing and the angular momentum holds. With H and E from the float32 u in float32
     the ratio reached 1.3e-3 to 4.7e-3."""
     spin = _spinning_block()
-    mesh = box_mesh(spin.SIDE, spin.SIDE, [Layer(spin.SIDE, 2, "block", spin.STEEL)], 2, 2, element_shape=shape)
-    mesh.points -= mesh.points.mean(axis=0)
+    mesh = spin.cube_mesh(element_shape=shape)
     if path == "parallelepiped":
         mesh.points = mesh.points @ _rotation(np.radians(30.0), (1.0, 0.0, 0.0)).T
     elif path == "general":
         mesh.points[np.argmin(np.linalg.norm(mesh.points, axis=1))] += [1e-4, 2e-4, -1e-4]
-    c_d = np.sqrt(spin.STEEL.E * (1 - spin.STEEL.nu) / (spin.STEEL.rho * (1 + spin.STEEL.nu) *
-                                                       (1 - 2 * spin.STEEL.nu)))
-    omega = spin.EDGE_SPEED_OVER_WAVE_SPEED * c_d / (spin.SIDE / np.sqrt(2.0))
-    builder = mesh.to_builder(element=element, kinematics="finite")
-    builder.set_initial_velocity(np.cross([0.0, 0.0, omega], mesh.points))
-    model = builder.finalize(device)
+    model, omega = spin.build_model("finite", element, damping_ratio=0.0, device=device, mesh=mesh)
     if element == "hex8r":
         arrays = model.blocks[0].arrays
         assert (arrays.parallelepiped, arrays.axis_aligned) == {"axis-aligned": (True, True),
